@@ -1,0 +1,21 @@
+"""Block library for KHV prescribed-time Newton extremum seeking."""
+from .base import Block
+from .constant import Constant
+from .diagram import Diagram, DiagramError
+from .engine.simulator import Result, Simulator
+from .gain import Gain
+from .integrator import Integrator
+from .oscillator import Oscillator
+from .product import Product
+from .pulse_gain import PulseGain
+from .pulse_gain_rate import PulseGainRate
+from .recorder import Recorder
+from .sum_block import Sum
+from .time_source import Time
+from .transport_delay import TransportDelay
+
+__all__ = [
+    "Block", "Constant", "Diagram", "DiagramError", "Gain", "Integrator", "Oscillator",
+    "Product", "PulseGain", "PulseGainRate", "Recorder", "Result", "Simulator", "Sum",
+    "Time", "TransportDelay",
+]

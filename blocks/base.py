@@ -1,0 +1,136 @@
+"""The Block contract: ports, parameters, continuous states, per-port feedthrough.
+
+A primitive block supplies its maths as plain module-level functions that numba
+can compile and that plain Python can call with numpy views:
+
+    output(t, x, p, u_1, ..., u_k, y_1, ..., y_m)   writes every output y_j in place
+    derivative(t, x, p, u_1, ..., u_k, dx)          writes dx in place (blocks with states)
+    project(x, p)                                   optional, after each accepted step
+
+``x`` is the block's flat state, ``p`` its flat float64 parameter vector (layout
+given by ``param_names`` / ``param_shapes``), ``u_i`` and ``y_j`` flat float64
+views in declared port order (matrices are row-major). An output function may
+read only the inputs that the block declares as feedthrough to some output;
+the scheduler may call it more than once per stage (once per output that is
+needed early), so it must be free of side effects.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def as_shape(spec) -> tuple:
+    """Normalise a port shape: () scalar, n or (n,) vector, (n, n) matrix."""
+    if spec is None or spec == ():
+        return ()
+    if isinstance(spec, (int, np.integer)):
+        return (int(spec),)
+    shape = tuple(int(s) for s in spec)
+    if len(shape) > 2 or any(s < 1 for s in shape):
+        raise ValueError(f"port shape {spec!r} must be (), (n,) or (n, m) with positive sizes")
+    return shape
+
+
+def size_of(shape: tuple) -> int:
+    return int(np.prod(shape)) if shape else 1
+
+
+class Block:
+    """Base of every block; a Diagram is a Block too.
+
+    Subclasses set, in ``__init__``:
+      inputs / outputs : dict port name -> shape
+      feedthrough      : set of (input port, output port) pairs
+      params           : dict name -> numpy array (packed in insertion order)
+      states           : dict name -> initial value (array-like); packed in order
+    and, for primitive blocks, class attributes ``output_fn``, ``derivative_fn``
+    and optionally ``project_fn`` (plain functions, see the module docstring).
+    """
+
+    output_fn = None
+    derivative_fn = None
+    project_fn = None
+    is_delay = False
+
+    def __init__(self):
+        self.inputs: dict[str, tuple] = {}
+        self.outputs: dict[str, tuple] = {}
+        self.feedthrough: set[tuple[str, str]] = set()
+        self.params: dict[str, np.ndarray] = {}
+        self.states: dict[str, np.ndarray] = {}
+
+    # --- declaration helpers -------------------------------------------------
+    def add_input(self, name: str, shape=()):
+        self.inputs[name] = as_shape(shape)
+
+    def add_output(self, name: str, shape=()):
+        self.outputs[name] = as_shape(shape)
+
+    def add_param(self, name: str, value):
+        self.params[name] = np.array(value, dtype=float)
+
+    def add_state(self, name: str, initial):
+        self.states[name] = np.array(initial, dtype=float)
+
+    def direct(self, inp: str, out: str):
+        """Declare that output ``out`` depends directly on input ``inp``."""
+        self.feedthrough.add((inp, out))
+
+    # --- packed layouts used by the scheduler ---------------------------------
+    @property
+    def n_states(self) -> int:
+        return sum(v.size for v in self.states.values())
+
+    def initial_state(self) -> np.ndarray:
+        if not self.states:
+            return np.zeros(0)
+        return np.concatenate([np.ravel(v) for v in self.states.values()])
+
+    def param_vector(self) -> np.ndarray:
+        if not self.params:
+            return np.zeros(0)
+        return np.concatenate([np.ravel(v) for v in self.params.values()])
+
+    def param_offset(self, name: str) -> int:
+        off = 0
+        for key, val in self.params.items():
+            if key == name:
+                return off
+            off += val.size
+        raise KeyError(f"{type(self).__name__} has no parameter {name!r}")
+
+    def state_offset(self, name: str) -> int:
+        off = 0
+        for key, val in self.states.items():
+            if key == name:
+                return off
+            off += val.size
+        raise KeyError(f"{type(self).__name__} has no state {name!r}")
+
+    def feeds(self, out: str) -> list[str]:
+        """Inputs that output ``out`` depends on directly."""
+        return [i for (i, o) in self.feedthrough if o == out]
+
+    def describe(self) -> str:
+        ins = ", ".join(f"{k}{list(v)}" for k, v in self.inputs.items())
+        outs = ", ".join(f"{k}{list(v)}" for k, v in self.outputs.items())
+        return f"{type(self).__name__}({ins}) -> ({outs})"
+
+
+def check_positive(name: str, value, strict: bool = True) -> float:
+    """Validate a positive finite scalar parameter with a message naming it."""
+    v = float(value)
+    if not np.isfinite(v):
+        raise ValueError(f"{name} = {value!r} must be finite")
+    if strict and v <= 0:
+        raise ValueError(f"{name} = {value!r} must be > 0")
+    if not strict and v < 0:
+        raise ValueError(f"{name} = {value!r} must be >= 0")
+    return v
+
+
+def check_finite(name: str, value) -> np.ndarray:
+    arr = np.array(value, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} = {value!r} must be finite")
+    return arr

@@ -1,0 +1,67 @@
+"""Dither: perturbation S and demodulation signals M, N (scalar or n channels).
+
+Scalar [eq:dither_signal_as_tiago_S], [eq:dither_signal_as_tiago_M], [eq:dither_signal_as_tiago_N]:
+    S(t) = a sin(omega (t + D)),  M(t) = (2/a) sin(omega t),
+    N(t) = (16/a^2) (sin^2(omega t) - 1/2)
+n channels [eq:dither_signal_as_tiago_S_MULTIVAR]-[eq:dither_signal_as_tiago_N_MULTIVAR]:
+    S_i = a_i sin(omega_i (t + D)),  M_i = (2/a_i) sin(omega_i t),
+    N_ii = (16/a_i^2)(sin^2(omega_i t) - 1/2),  N_ij = (4/(a_i a_j)) sin(omega_i t) sin(omega_j t)
+The phase advance D makes S(t - D) = a sin(omega t) at a map with delay D.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .base import Block, check_finite
+
+
+def dither_output(t, x, p, S, M, N):
+    # p = [D, a_1..a_n, omega_1..omega_n]
+    n = M.shape[0]
+    D = p[0]
+    for i in range(n):
+        a = p[1 + i]
+        w = p[1 + n + i]
+        s = math.sin(w * t)
+        S[i] = a * math.sin(w * (t + D))
+        M[i] = (2.0 / a) * s
+        N[i * n + i] = (16.0 / (a * a)) * (s * s - 0.5)
+        for j in range(i):
+            aj = p[1 + j]
+            sj = math.sin(p[1 + n + j] * t)
+            v = (4.0 / (a * aj)) * s * sj
+            N[i * n + j] = v
+            N[j * n + i] = v
+
+
+class Dither(Block):
+    """Outputs S, M, N; scalar ports for scalar a and omega, else (n,), (n,), (n, n)."""
+
+    output_fn = staticmethod(dither_output)
+
+    def __init__(self, a, omega, D: float = 0.0):
+        super().__init__()
+        a_arr = np.atleast_1d(check_finite("a", a)).astype(float)
+        w_arr = np.atleast_1d(check_finite("omega", omega)).astype(float)
+        if a_arr.ndim != 1 or w_arr.shape != a_arr.shape:
+            raise ValueError(f"a (length {a_arr.size}) and omega (length {w_arr.size}) must be "
+                             "equal-length vectors or both scalars")
+        for i, v in enumerate(a_arr):
+            if v <= 0:
+                raise ValueError(f"a = {a!r} must be > 0 (channel {i + 1} is {v!r})")
+        for i, v in enumerate(w_arr):
+            if v <= 0:
+                raise ValueError(f"omega = {omega!r} must be > 0 (channel {i + 1} is {v!r})")
+        D = float(check_finite("D", D))
+        if D < 0:
+            raise ValueError(f"D = {D!r} must be >= 0")
+        n = a_arr.size
+        scalar = np.ndim(a) == 0 and np.ndim(omega) == 0
+        self.add_param("D", D)
+        self.add_param("a", a_arr)
+        self.add_param("omega", w_arr)
+        self.add_output("S", () if scalar else (n,))
+        self.add_output("M", () if scalar else (n,))
+        self.add_output("N", () if scalar else (n, n))

@@ -1,0 +1,174 @@
+"""Generate one fused step kernel from a sorted, laid-out diagram.
+
+The generated source calls the blocks' own output/derivative functions in the
+sorted order and holds the whole fixed-step loop (RK4, Heun or Euler, delay
+commits, recording). Every port, state and parameter is an array view into F;
+the views are made once per kernel call and passed down, so the per-stage
+work is only the blocks' arithmetic (no slicing, no reference counting). The
+same source runs compiled (numba, block functions inlined, kernel cached on
+disk) or interpreted (plain Python), so both modes execute the same block
+functions in the same order.
+"""
+from __future__ import annotations
+
+from ..transport_delay import delay_commit, delay_read
+from .layout import I_KG, I_NEXT, N_IHEAD, T_DT, T_FRAC, T_NOW, T_REF, T_ZERO, Layout
+from .runtime import eval_inputs, record_row
+
+METHODS = ("rk4", "heun", "euler")
+STAGES = {"euler": 1, "heun": 2, "rk4": 4}
+
+
+class _Views:
+    """Names for the array views F[a:b] used by the generated functions."""
+
+    def __init__(self):
+        self.names: dict = {}
+
+    def __call__(self, base: int, span: tuple) -> str:
+        a = base + span[0]
+        key = (a, a + span[1])
+        if key not in self.names:
+            self.names[key] = f"v{len(self.names)}"
+        return self.names[key]
+
+    def setup(self, indent: str = "    ") -> list:
+        return [f"{indent}{n} = F[{a}:{b}]" for (a, b), n in self.names.items()]
+
+    def args(self) -> str:
+        return ", ".join(self.names.values())
+
+
+def _stage_lines(method: str, nx: int, ox: int, ow: int, k: list, dcall, ocall) -> list:
+    """RK stages: dcall(time, stage) and ocall(time) give the derivative / output calls."""
+    def combine(expr):
+        return [f"        for i in range({nx}):", f"            F[{ox} + i] = F[{ow} + i] + {expr}"]
+
+    def K(i):
+        return f"F[{k[i]} + i]"
+
+    def stage(tt, s):
+        return [f"        {ocall(tt)}", f"        {dcall(tt, s)}"]
+
+    lines = [f"        {dcall('t', 0)}"]
+    if method == "euler":
+        return lines + combine(f"h * {K(0)}")
+    if method == "heun":
+        return lines + combine(f"h * {K(0)}") + stage("t + h", 1) + combine(f"0.5 * h * ({K(0)} + {K(1)})")
+    return (lines + combine(f"0.5 * h * {K(0)}")
+            + stage("t + 0.5 * h", 1) + combine(f"0.5 * h * {K(1)}")
+            + stage("t + 0.5 * h", 2) + combine(f"h * {K(2)}")
+            + stage("t + h", 3)
+            + combine(f"h / 6.0 * ({K(0)} + 2.0 * {K(1)} + 2.0 * {K(2)} + {K(3)})"))
+
+
+def generate(lay: Layout, method: str = "rk4"):
+    """Return (source, functions) where functions maps global names to callables."""
+    if method not in METHODS:
+        raise ValueError(f"method = {method!r} must be one of {METHODS}")
+    funcs = {"_delay_read": delay_read, "_delay_commit": delay_commit,
+             "_eval_inputs": eval_inputs, "_record_row": record_row}
+    alias: dict = {}
+
+    def name_of(fn):
+        if id(fn) not in alias:
+            alias[id(fn)] = f"_b{len(alias)}"
+            funcs[alias[id(fn)]] = fn
+        return alias[id(fn)]
+
+    Vo, Vd, Vc, Vp = _Views(), _Views(), _Views(), _Views()
+    os_, op, ox, odb, otf = lay.os, lay.op, lay.ox, lay.odb, lay.otf
+    nx, ow = lay.nx, lay.owork
+    kofs = [ow + nx * (i + 1) for i in range(4)]
+
+    out = [f"    newest = I[{I_NEXT}] - 1",
+           f"    t0 = F[{otf + T_ZERO}]",
+           f"    dt = F[{otf + T_DT}]"]
+    if lay.n_ext:
+        out.append(f"    _eval_inputs(F, {lay.oext}, {lay.n_ext}, {os_}, t, F[{otf + T_REF}])")
+    delay_index = {p: d for d, p in enumerate(lay.delays)}
+    for path in lay.schedule:
+        sl, blk = lay.slots[path], lay.slots[path].block
+        out.append(f"    # {path}: {type(blk).__name__}")
+        if blk.is_delay:
+            d = delay_index[path]
+            out.append(
+                f"    _delay_read(F, {odb} + I[{N_IHEAD + 2 * d}], I[{N_IHEAD + 2 * d + 1}], "
+                f"{sl.outs[0][1]}, newest, t - F[{op + sl.p[0]}], t0, dt, {Vo(os_, sl.outs[0])})")
+            continue
+        args = ["t", Vo(ox, sl.x), Vo(op, sl.p)] + [Vo(os_, s) for s in sl.ins] + [Vo(os_, s) for s in sl.outs]
+        args += [name_of(f) for f in getattr(blk, "extra_funcs", ())]
+        out.append(f"    {name_of(blk.output_fn)}({', '.join(args)})")
+
+    der, dx_params = [], []
+    for j, path in enumerate(lay.dynamic):
+        sl = lay.slots[path]
+        args = ["t", Vd(ox, sl.x), Vd(op, sl.p)] + [Vd(os_, s) for s in sl.ins]
+        args.append(f"F[dxo + {sl.x[0]}:dxo + {sl.x[0] + sl.x[1]}]")
+        der.append(f"    {name_of(sl.block.derivative_fn)}({', '.join(args)})")
+
+    commit = []
+    for d, path in enumerate(lay.delays):
+        sl = lay.slots[path]
+        commit.append(f"    _delay_commit(F, {odb} + I[{N_IHEAD + 2 * d}], I[{N_IHEAD + 2 * d + 1}], "
+                      f"{sl.ins[0][1]}, k, dt, {Vc(os_, sl.ins[0])})")
+    proj = [f"    {name_of(lay.slots[p].block.project_fn)}({Vp(ox, lay.slots[p].x)}, "
+            f"{Vp(op, lay.slots[p].p)})" for p in lay.projected]
+
+    def fn(header, views, body):
+        return ["", "", "@_jit_helper", header] + views.setup() + (body or []) + ["    return 0"]
+    src = ["# generated by blocks.engine.codegen: one fused step kernel; do not edit",
+           "# globals injected before execution: " + ", ".join(sorted(funcs))]
+    src += [f"{g} = _jit({g})" for g in sorted(funcs) if g.startswith("_b")]
+    src += [f"{g} = _jit_helper({g})" for g in sorted(funcs) if not g.startswith("_b")]
+    src += ["_unowned = _jit_unowned"]
+    src += fn("def _outputs(t, F, I):", Vo, out)
+    src += fn("def _derivs(t, F, dxo):", Vd, der)
+    src += fn("def _commit(F, I, k, dt):", Vc, commit)
+    src += fn("def _project(F):", Vp, proj)
+    src += ["", "", "@_jit_cached", "def evaluate_outputs(t, F, I):",
+            '    """Outputs at time t for the stored state (called from Python)."""',
+            "    return _outputs(t, _unowned(F), I)"]
+
+    stage = "\n".join(_stage_lines(method, nx, ox, ow, kofs, lambda tt, st: f"_derivs({tt}, F, {kofs[st]})",
+                                    lambda tt: f"_outputs({tt}, F, I)"))
+    src += [
+        "", "", "@_jit_cached", "def kernel(F, I, REC, t_end):",
+        '    """Advance from the stored time to t_end on the fixed grid t0 + k dt."""',
+        "    F = _unowned(F)   # views of F below carry no reference count",
+        f"    t = F[{otf + T_NOW}]",
+        f"    t0 = F[{otf + T_ZERO}]",
+        f"    dt = F[{otf + T_DT}]",
+        f"    frac = F[{otf + T_FRAC}]",
+        f"    kg = I[{I_KG}]",
+        "    snap = 1e-9 * dt",
+        "    while t_end - t > snap:",
+        "        to_grid = dt - frac",
+        "        lands = t_end - t >= to_grid - snap",
+        "        h = to_grid if lands else t_end - t",
+        "        _outputs(t, F, I)",
+        "        if frac == 0.0:",
+        f"            if kg == I[{I_NEXT}]:",
+        "                _commit(F, I, kg, dt)",
+        f"                I[{I_NEXT}] = kg + 1",
+        f"            _record_row(F, I, REC, {lay.orec}, {os_}, kg, t)",
+        f"        for i in range({nx}):",
+        f"            F[{ow} + i] = F[{ox} + i]",
+        stage,
+        "        _project(F)",
+        "        if lands:",
+        "            kg += 1",
+        "            frac = 0.0",
+        "            t = t0 + kg * dt",
+        "        else:",
+        "            frac += h",
+        "            t = t0 + kg * dt + frac",
+        "    _outputs(t, F, I)",
+        "    if frac == 0.0:",
+        f"        _record_row(F, I, REC, {lay.orec}, {os_}, kg, t)",
+        f"    F[{otf + T_NOW}] = t",
+        f"    F[{otf + T_FRAC}] = frac",
+        f"    I[{I_KG}] = kg",
+        "    return 0",
+    ]
+    return "\n".join(src) + "\n", funcs

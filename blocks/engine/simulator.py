@@ -1,0 +1,223 @@
+"""Simulator: runs a Diagram with fixed-step RK4 (Heun, Euler) through one fused kernel.
+
+    sim = Simulator(diagram, dt=1e-4)                 # compiled (numba)
+    res = sim.simulate(100.0, record=["ctrl.theta_hat"], every=100)
+    sim.advance(t, h, {"y": 4.2})                     # co-simulation step
+
+Time runs on the fixed grid t0 + k dt. A call that ends between grid points
+takes a shorter step to its end time; delays commit only on the grid (once
+per accepted step), so their buffers stay uniform and bounded by tau/dt.
+External inputs are held over [t, t + h] (zero-order hold) unless polynomial
+coefficients are given (see ``set_inputs``).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..diagram import Diagram, DiagramError
+from .codegen import generate
+from .compiler import load_kernel
+from .layout import (I_KG, I_NEXT, N_IREC, T_FRAC, T_NOW, Recording, build_layout,
+                     initial_arrays, recording_arrays)
+
+
+class Result:
+    """Recorded signals: ``res.t`` and ``res[name]`` (rows follow res.t)."""
+
+    def __init__(self, t, columns: dict, times: dict | None = None):
+        self.t = t
+        self.columns = columns
+        self.times = times or {}
+
+    def __getitem__(self, name):
+        return self.columns[name]
+
+    def __contains__(self, name):
+        return name in self.columns
+
+    def keys(self):
+        return self.columns.keys()
+
+
+class Simulator:
+    def __init__(self, diagram: Diagram, dt: float, method: str = "rk4",
+                 compiled: bool = True, t0: float = 0.0):
+        if not isinstance(diagram, Diagram):
+            raise TypeError(f"Simulator needs a Diagram, got {type(diagram).__name__}")
+        dt = float(dt)
+        if not math.isfinite(dt) or dt <= 0:
+            raise ValueError(f"dt = {dt!r} must be a finite number > 0")
+        if not math.isfinite(float(t0)):
+            raise ValueError(f"t0 = {t0!r} must be finite")
+        self.diagram = diagram
+        self.dt = dt
+        self.t0 = float(t0)
+        self.method = method
+        self.compiled = compiled
+        self.layout = build_layout(diagram.flatten())
+        source, funcs = generate(self.layout, method)
+        self.module = load_kernel(source, funcs, compiled)
+        self._kernel = self.module.kernel
+        self._outputs = self.module.evaluate_outputs
+        self.reset()
+
+    # --- state ------------------------------------------------------------------
+    def reset(self):
+        """Initial states, parameters and delay histories; time back to t0."""
+        self.F, I0 = initial_arrays(self.layout, self.t0, self.dt)
+        self.I, self.REC = recording_arrays(self.layout, I0, [], [])
+        self._recs: list = []
+        self._outputs(self.t0, self.F, self.I)
+
+    @property
+    def t(self) -> float:
+        return float(self.F[self.layout.otf + T_NOW])
+
+    def get_state(self) -> tuple:
+        """A copy of the complete simulation state (states, delay buffers, time, inputs)."""
+        return (self.F.copy(), self.I.copy())
+
+    def set_state(self, state: tuple):
+        F, I = state
+        if F.shape != self.F.shape or I.shape != self.I.shape:
+            raise ValueError(f"state of shape {F.shape}/{I.shape} does not fit this simulator "
+                             f"({self.F.shape}/{self.I.shape})")
+        self.F[:] = F
+        self.I = I.copy()
+
+    # --- parameters and states by name -----------------------------------------
+    def _slots(self, path):
+        try:
+            return self.layout.slots[path]
+        except KeyError:
+            raise DiagramError(f"unknown block {path!r}; blocks: {sorted(self.layout.slots)}") from None
+
+    def param(self, path: str, name: str) -> np.ndarray:
+        sl = self._slots(path)
+        off = self.layout.op + sl.p[0] + sl.block.param_offset(name)
+        return self.F[off: off + sl.block.params[name].size]
+
+    def state(self, path: str, name: str) -> np.ndarray:
+        sl = self._slots(path)
+        off = self.layout.ox + sl.x[0] + sl.block.state_offset(name)
+        return self.F[off: off + sl.block.states[name].size]
+
+    def signal(self, ref: str) -> np.ndarray:
+        off, n = self.layout.signal(ref)
+        return self.F[self.layout.os + off: self.layout.os + off + n]
+
+    # --- stepping -----------------------------------------------------------------
+    def set_inputs(self, values: dict | None = None, coeffs: dict | None = None):
+        """Set external inputs from time t on.
+
+        values: name -> value, held constant; coeffs: name -> (c0, c1, c2, c3)
+        per element, so the input is c0 + c1 (s - t) + c2 (s - t)^2 + c3 (s - t)^3.
+        """
+        lay = self.layout
+        self.F[lay.otf + 3] = self.t
+        for name, val in (values or {}).items():
+            self._write_input(name, np.ravel(np.asarray(val, dtype=float)), None)
+        for name, cs in (coeffs or {}).items():
+            self._write_input(name, None, np.asarray(cs, dtype=float))
+        self._outputs(self.t, self.F, self.I)
+
+    def _write_input(self, name, value, coeffs):
+        lay = self.layout
+        if name not in lay.ext:
+            raise DiagramError(f"unknown input {name!r}; inputs: {lay.ext_order}")
+        off, n = lay.ext[name]
+        base = lay.oext + 4 * off
+        block = self.F[base: base + 4 * n].reshape(n, 4)
+        if coeffs is not None:
+            c = coeffs.reshape(n, -1) if coeffs.size == 4 * n else None
+            if c is None:
+                raise ValueError(f"input {name!r}: coefficients must have shape ({n}, 4)")
+            value = c[:, 0]
+        if value.size != n:
+            raise ValueError(f"input {name!r} expects {n} value(s), got {value.size}")
+        if not np.all(np.isfinite(value)) or (coeffs is not None and not np.all(np.isfinite(coeffs))):
+            raise ValueError(f"input {name!r} = {value.tolist()} must be finite")
+        block[:] = 0.0
+        if coeffs is not None:
+            block[:, :] = c
+        else:
+            block[:, 0] = value
+
+    def advance(self, t: float, h: float, inputs: dict | None = None) -> dict:
+        """Advance from t (must be the current time) to t + h; return the outputs."""
+        h = float(h)
+        if not (math.isfinite(h) and h > 0):
+            raise ValueError(f"step h = {h!r} must be a finite number > 0")
+        if abs(float(t) - self.t) > 1e-9 * max(self.dt, abs(self.t) * 1e-6):
+            raise ValueError(f"step starts at t = {t!r} but the simulator is at t = {self.t!r}")
+        if inputs:
+            self.set_inputs(inputs)
+        self._kernel(self.F, self.I, self.REC, self.t + h)
+        return self.outputs()
+
+    def outputs(self) -> dict:
+        lay, F = self.layout, self.F
+        out = {}
+        for name, (off, n) in lay.out.items():
+            v = F[lay.os + off: lay.os + off + n]
+            shape = self.diagram.outputs[name]
+            out[name] = float(v[0]) if shape == () else v.reshape(shape).copy()
+        return out
+
+    def simulate(self, t_end: float, record=None, every: int = 1) -> Result:
+        """Run to t_end, recording every ``every``-th grid point.
+
+        record: list of signal names ('block.port', 'sub/block.port' or a
+        diagram port), or a dict column name -> signal; Recorder blocks in the
+        diagram are recorded too.
+        """
+        t_end = float(t_end)
+        if not math.isfinite(t_end) or t_end < self.t:
+            raise ValueError(f"t_end = {t_end!r} must be finite and >= the current time {self.t!r}")
+        every = int(every)
+        if every < 1:
+            raise ValueError(f"every = {every!r} must be an integer >= 1")
+        if isinstance(record, dict):
+            names, refs = list(record), list(record.values())
+        else:
+            refs = list(record or [])
+            names = list(refs)
+        recs = list(self.layout.recordings)
+        if refs:
+            recs.append(Recording(names, [self.layout.signal(r) for r in refs], every,
+                                  [self.layout.signal_shape(r) for r in refs]))
+        n_steps = (t_end - self.t) / self.dt
+        rows = [int(n_steps / r.every) + 3 for r in recs]
+        head = self.I[: self.layout.orec + 1]
+        self.I, self.REC = recording_arrays(self.layout, head, recs, rows)
+        self._kernel(self.F, self.I, self.REC, t_end)
+        return self._collect(recs, rows)
+
+    def _collect(self, recs, rows):
+        columns, times = {}, {}
+        base = self.layout.orec + 1
+        for r, rec in enumerate(recs):
+            b = base + N_IREC * r
+            off, width, count = self.I[b], self.I[b + 1], self.I[b + 4]
+            data = self.REC[off: off + width * count].reshape(count, width)
+            col = 1
+            for name, (_, n), shape in zip(rec.names, rec.slots, rec.shapes):
+                columns[name] = data[:, col: col + n].reshape((count,) + tuple(shape)).copy()
+                times[name] = data[:, 0].copy()
+                col += n
+        t_axis = next(iter(times.values())) if times else np.array([self.t])
+        return Result(t_axis, columns, times)
+
+    @property
+    def grid_index(self) -> int:
+        return int(self.I[I_KG])
+
+    @property
+    def committed(self) -> int:
+        return int(self.I[I_NEXT])
+
+    @property
+    def off_grid(self) -> float:
+        return float(self.F[self.layout.otf + T_FRAC])

@@ -1,0 +1,1 @@
+"""FMU export (pythonfmu) and co-simulation adapters: thin, no maths."""
