@@ -1,56 +1,34 @@
-"""Sum: y = sum_i s_i u_i with signs s_i in {+1, -1} (ports u1, u2, ... up to u6)."""
+"""Sum: y = sum_i s_i u_i with signs s_i in {+1, -1} (ports u1, u2, ... up to u4)."""
 from __future__ import annotations
 
 from .base import Block
-from .jitable import jitable
 
 
-@jitable
-def _acc(y, s, u, first):
-    for i in range(y.shape[0]):
-        y[i] = s * u[i] if first else y[i] + s * u[i]
-
-
-@jitable
 def sum_output_1(t, x, p, u1, y):
-    _acc(y, p[0], u1, True)
+    for i in range(y.shape[0]):
+        y[i] = p[0] * u1[i]
 
 
-@jitable
 def sum_output_2(t, x, p, u1, u2, y):
-    _acc(y, p[0], u1, True)
-    _acc(y, p[1], u2, False)
+    for i in range(y.shape[0]):
+        y[i] = p[0] * u1[i] + p[1] * u2[i]
 
 
-@jitable
 def sum_output_3(t, x, p, u1, u2, u3, y):
-    sum_output_2(t, x, p, u1, u2, y)
-    _acc(y, p[2], u3, False)
+    for i in range(y.shape[0]):
+        y[i] = p[0] * u1[i] + p[1] * u2[i] + p[2] * u3[i]
 
 
-@jitable
 def sum_output_4(t, x, p, u1, u2, u3, u4, y):
-    sum_output_3(t, x, p, u1, u2, u3, y)
-    _acc(y, p[3], u4, False)
+    for i in range(y.shape[0]):
+        y[i] = p[0] * u1[i] + p[1] * u2[i] + p[2] * u3[i] + p[3] * u4[i]
 
 
-@jitable
-def sum_output_5(t, x, p, u1, u2, u3, u4, u5, y):
-    sum_output_4(t, x, p, u1, u2, u3, u4, y)
-    _acc(y, p[4], u5, False)
-
-
-def sum_output_6(t, x, p, u1, u2, u3, u4, u5, u6, y):
-    sum_output_5(t, x, p, u1, u2, u3, u4, u5, y)
-    _acc(y, p[5], u6, False)
-
-
-_BY_ARITY = {1: sum_output_1, 2: sum_output_2, 3: sum_output_3, 4: sum_output_4,
-             5: sum_output_5, 6: sum_output_6}
+_BY_ARITY = {1: sum_output_1, 2: sum_output_2, 3: sum_output_3, 4: sum_output_4}
 
 
 class Sum(Block):
-    """y = s_1 u1 + s_2 u2 + ...; ``signs`` is a string such as "+-+" (1 to 6 inputs)."""
+    """y = s_1 u1 + s_2 u2 + ...; ``signs`` is a string such as "+-+" (1 to 4 inputs)."""
 
     def __init__(self, signs: str = "++", shape=()):
         super().__init__()

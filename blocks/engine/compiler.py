@@ -20,6 +20,8 @@ import types
 from pathlib import Path
 
 _loaded: dict[str, types.ModuleType] = {}
+#: bump when the jit options or the kernel conventions change (part of the cache key)
+KERNEL_ABI = "3:inline-stages:nrt-off"
 
 
 def cache_dir() -> Path:
@@ -58,7 +60,7 @@ def kernel_key(source: str, funcs: dict, compiled: bool) -> tuple[str, bool]:
         fp, ok = _fingerprint(funcs[name])
         cacheable &= ok
         h.update(name.encode() + b"\0" + fp)
-    h.update(f"{numba.__version__}|{sys.version}|{compiled}".encode())
+    h.update(f"{numba.__version__}|{sys.version}|{compiled}|{KERNEL_ABI}".encode())
     return h.hexdigest()[:24], cacheable
 
 
@@ -73,14 +75,13 @@ def load_kernel(source: str, funcs: dict, compiled: bool = True) -> types.Module
     if compiled:
         import numba
 
-        jit = numba.njit(inline="always")      # block functions: inlined into the stages
-        jit_helper = numba.njit
-        from .runtime import _make_unowned
-        unowned = _make_unowned()
-        jit_cached = numba.njit(cache=True) if cacheable else numba.njit
+        # NRT off: the kernel allocates nothing, and array views then carry no
+        # reference counting, which would otherwise dominate the step cost.
+        jit = numba.njit(inline="always", _nrt=False)   # block and stage functions: inlined
+        jit_helper = numba.njit(_nrt=False)
+        jit_cached = numba.njit(cache=cacheable, _nrt=False)
         path = _write_source(key, source) if cacheable else None
     else:
-        from .runtime import unowned_identity as unowned
         jit = jit_cached = jit_helper = _identity
         path = None
     name = f"_ptes_kernel_{key}"
@@ -93,7 +94,7 @@ def load_kernel(source: str, funcs: dict, compiled: bool = True) -> types.Module
     module.__dict__.update(funcs)
     module._jit = jit
     module._jit_helper = jit_helper
-    module._jit_unowned = unowned
+    module._jit_stage = jit      # stage functions: inlined into the kernel's stage loop
     module._jit_cached = jit_cached
     if path is not None:
         spec.loader.exec_module(module)

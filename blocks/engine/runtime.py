@@ -27,34 +27,3 @@ def record_row(F, I, REC, rec_head, s_off, kg, t):
                 REC[row + 1 + c] = F[s_off + I[c0 + c]]
             I[b + 4] += 1
             I[b + 5] = kg
-
-
-def _make_unowned():
-    """A compiled f(F) -> view of F's memory without a reference count.
-
-    Slicing an owned array makes numba increment and decrement its reference
-    count atomically, once per view per stage; views of an unowned array skip
-    that, which is most of the kernel's overhead. The owner (the Simulator's
-    F) outlives every kernel call, so the memory stays valid.
-    """
-    import numba
-    import numpy as np
-    from numba import types
-    from numba.core import cgutils
-    from numba.extending import intrinsic
-
-    @intrinsic
-    def _as_pointer(typingctx, addr):
-        def codegen(context, builder, sig, args):
-            return builder.inttoptr(args[0], cgutils.voidptr_t)
-        return types.voidptr(addr), codegen
-
-    @numba.njit(inline="always")
-    def unowned(F):
-        return numba.carray(_as_pointer(F.ctypes.data), F.shape, np.float64)
-
-    return unowned
-
-
-def unowned_identity(F):
-    return F
