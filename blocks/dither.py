@@ -18,19 +18,19 @@ from .base import Block, check_finite
 
 
 def dither_output(t, x, p, S, M, N):
-    # p = [D, a_1..a_n, omega_1..omega_n]
+    # p = [a_1..a_n, omega_1..omega_n, cos(omega_i D)..., sin(omega_i D)...]
     n = M.shape[0]
-    D = p[0]
     for i in range(n):
-        a = p[1 + i]
-        w = p[1 + n + i]
+        a = p[i]
+        w = p[n + i]
         s = math.sin(w * t)
-        S[i] = a * math.sin(w * (t + D))
+        c = math.cos(w * t)
+        S[i] = a * (s * p[2 * n + i] + c * p[3 * n + i])   # a sin(w (t + D))
         M[i] = (2.0 / a) * s
         N[i * n + i] = (16.0 / (a * a)) * (s * s - 0.5)
         for j in range(i):
-            aj = p[1 + j]
-            sj = math.sin(p[1 + n + j] * t)
+            aj = p[j]
+            sj = math.sin(p[n + j] * t)
             v = (4.0 / (a * aj)) * s * sj
             N[i * n + j] = v
             N[j * n + i] = v
@@ -59,9 +59,12 @@ class Dither(Block):
             raise ValueError(f"D = {D!r} must be >= 0")
         n = a_arr.size
         scalar = np.ndim(a) == 0 and np.ndim(omega) == 0
-        self.add_param("D", D)
+        self.D = D
         self.add_param("a", a_arr)
         self.add_param("omega", w_arr)
+        # the phase advance enters through cos/sin(omega D), fixed at construction
+        self.add_param("cos_phase", np.cos(w_arr * D))
+        self.add_param("sin_phase", np.sin(w_arr * D))
         self.add_output("S", () if scalar else (n,))
         self.add_output("M", () if scalar else (n,))
         self.add_output("N", () if scalar else (n, n))

@@ -12,6 +12,7 @@ functions in the same order.
 from __future__ import annotations
 
 from ..transport_delay import delay_commit, delay_read
+from ..diagram import EXT
 from .layout import I_KG, I_NEXT, N_IHEAD, T_DT, T_FRAC, T_NOW, T_REF, T_ZERO, Layout
 from .runtime import eval_inputs, record_row
 
@@ -64,7 +65,7 @@ def _step_lines(method: str, nx: int, ox: int, ow: int, lay) -> list:
         f"                kprev = {ow + nx} + {nx} * (st - 1)",
         f"                for i in range({nx}):",
         f"                    F[{ox} + i] = F[{ow} + i] + cst * h * F[kprev + i]",
-        "            _outputs(ts, F, I)",
+        "            _outputs(ts, F, I, st == 0)",
         "            if st == 0 and frac == 0.0:",
         f"                if kg == I[{I_NEXT}]:",
         "                    _commit(F, I, kg, dt)",
@@ -75,6 +76,33 @@ def _step_lines(method: str, nx: int, ox: int, ow: int, lay) -> list:
     terms = " + ".join(f"{w!r} * F[{ow + nx * (s + 1)} + i]" for s, w in enumerate(b))
     lines += [f"        for i in range({nx}):", f"            F[{ox} + i] = F[{ow} + i] + h * ({terms})"]
     return lines
+
+
+def _needed_by_derivatives(lay: Layout) -> set:
+    """Blocks whose outputs reach a derivative function within a stage.
+
+    The others (for example the actuation sum feeding only a plant delay, or
+    signals that are only recorded) matter only at the step start, where
+    delays commit and recorders sample, so inner RK stages skip them.
+    """
+    flat = lay.flat
+    need, todo = set(), []
+
+    def add_source(path, port):
+        src = flat.drives[(path, port)]
+        if src[0] != EXT and src not in need:
+            need.add(src)
+            todo.append(src)
+
+    for path in lay.dynamic:
+        for port in lay.slots[path].block.inputs:
+            add_source(path, port)
+    while todo:
+        path, out = todo.pop()
+        blk = flat.blocks[path]
+        for inp in blk.feeds(out):
+            add_source(path, inp)
+    return {path for path, _ in need}
 
 
 def generate(lay: Layout, method: str = "rk4"):
@@ -101,18 +129,20 @@ def generate(lay: Layout, method: str = "rk4"):
     if lay.n_ext:
         out.append(f"    _eval_inputs(F, {lay.oext}, {lay.n_ext}, {os_}, t, F[{otf + T_REF}])")
     delay_index = {p: d for d, p in enumerate(lay.delays)}
+    inner = _needed_by_derivatives(lay)
     for path in lay.schedule:
         sl, blk = lay.slots[path], lay.slots[path].block
-        out.append(f"    # {path}: {type(blk).__name__}")
+        guard = "" if path in inner else "if full: "
+        out.append(f"    # {path}: {type(blk).__name__}" + ("" if path in inner else " (step start only)"))
         if blk.is_delay:
             d = delay_index[path]
             out.append(
-                f"    _delay_read(F, {odb} + I[{N_IHEAD + 2 * d}], I[{N_IHEAD + 2 * d + 1}], "
+                f"    {guard}_delay_read(F, {odb} + I[{N_IHEAD + 2 * d}], I[{N_IHEAD + 2 * d + 1}], "
                 f"{sl.outs[0][1]}, newest, t - F[{op + sl.p[0]}], t0, dt, {Vo(os_, sl.outs[0])})")
             continue
         args = ["t", Vo(ox, sl.x), Vo(op, sl.p)] + [Vo(os_, s) for s in sl.ins] + [Vo(os_, s) for s in sl.outs]
         args += [name_of(f) for f in getattr(blk, "extra_funcs", ())]
-        out.append(f"    {name_of(blk.output_fn)}({', '.join(args)})")
+        out.append(f"    {guard}{name_of(blk.output_fn)}({', '.join(args)})")
 
     der, dx_params = [], []
     for j, path in enumerate(lay.dynamic):
@@ -136,8 +166,8 @@ def generate(lay: Layout, method: str = "rk4"):
     src += [f"{g} = _jit({g})" for g in sorted(funcs) if g.startswith("_b")]
     src += [f"{g} = _jit({g})" for g in sorted(funcs) if g in INLINED]
     src += [f"{g} = _jit_helper({g})" for g in sorted(funcs) if not g.startswith("_b") and g not in INLINED]
-    src += fn("def _outputs(t, F, I):", Vo, out)
-    src += fn("def _outputs_entry(t, F, I):", _Views(), ["    _outputs(t, F, I)"], "@_jit_helper")
+    src += fn("def _outputs(t, F, I, full):", Vo, out)
+    src += fn("def _outputs_entry(t, F, I):", _Views(), ["    _outputs(t, F, I, True)"], "@_jit_helper")
     src += fn("def _derivs(t, F, dxo):", Vd, der)
     src += fn("def _commit(F, I, k, dt):", Vc, commit)
     src += fn("def _project(F):", Vp, proj)
