@@ -21,7 +21,7 @@ from pathlib import Path
 
 _loaded: dict[str, types.ModuleType] = {}
 #: bump when the jit options or the kernel conventions change (part of the cache key)
-KERNEL_ABI = "3:inline-stages:nrt-off"
+KERNEL_ABI = "4:inline-stages:nrt-off:numpy-errors"
 
 
 def cache_dir() -> Path:
@@ -77,9 +77,12 @@ def load_kernel(source: str, funcs: dict, compiled: bool = True) -> types.Module
 
         # NRT off: the kernel allocates nothing, and array views then carry no
         # reference counting, which would otherwise dominate the step cost.
-        jit = numba.njit(inline="always", _nrt=False)   # block and stage functions: inlined
-        jit_helper = numba.njit(_nrt=False)
-        jit_cached = numba.njit(cache=cacheable, _nrt=False)
+        # error_model="numpy": a division by zero gives inf/nan (caught by the
+        # finiteness checks) instead of a branch to raise on every division.
+        opts = dict(_nrt=False, error_model="numpy")
+        jit = numba.njit(inline="always", **opts)   # block and stage functions: inlined
+        jit_helper = numba.njit(**opts)
+        jit_cached = numba.njit(cache=cacheable, **opts)
         path = _write_source(key, source) if cacheable else None
     else:
         jit = jit_cached = jit_helper = _identity
