@@ -12,7 +12,7 @@ import numba
 import numpy as np
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _read(buf, der, cap, newest, q, dt):
     s = q / dt
     j = math.floor(s)
@@ -27,7 +27,7 @@ def _read(buf, der, cap, newest, q, dt):
             + th * th * (3.0 - 2.0 * th) * buf[b] - th * th * om * dt * der[b])
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _commit(buf, der, cap, k, dt, v):
     a = k % cap
     der[a] = (11.0 * v - 18.0 * buf[(k - 1) % cap] + 9.0 * buf[(k - 2) % cap]
@@ -35,7 +35,7 @@ def _commit(buf, der, cap, k, dt, v):
     buf[a] = v
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def run(n_steps, dt, T, D, a, omega, y_star, theta_star, H_star, x0, bufs, ders, caps, every, out):
     # x = [theta_hat, z, Gamma, H, zeta1, zeta2, xi1, xi2]
     x = x0.copy()
