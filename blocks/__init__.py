@@ -19,3 +19,14 @@ __all__ = [
     "Product", "PulseGain", "PulseGainRate", "Recorder", "Result", "Simulator", "Sum",
     "Time", "TransportDelay",
 ]
+
+from .delayed_map import DelayedMap
+from .dither import Dither
+from .gamma_filter import GammaFilter
+from .hessian_filter import HessianFilter
+from .lti_system import LTISystem
+from .static_map import StaticMap
+from .z_filter import ZFilter
+
+__all__ += ["DelayedMap", "Dither", "GammaFilter", "HessianFilter", "LTISystem", "StaticMap",
+            "ZFilter"]

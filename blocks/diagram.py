@@ -104,14 +104,24 @@ class Diagram(Block):
         if name in self.exported_in:
             raise DiagramError(f"diagram {self.name!r} already has an input {name!r}")
         targets = [targets] if isinstance(targets, str) else list(targets)
+        if not targets:
+            raise DiagramError(f"input {name!r} of diagram {self.name!r} needs at least one "
+                               "target 'block.port'")
         resolved, shape = [], None
         for ref in targets:
             d, dp, dshape = self._port(ref, "input")
             if shape is not None and dshape != shape:
                 raise DiagramError(f"input {name!r}: {ref} has shape {dshape}, expected {shape}")
+            if (d, dp) in resolved:
+                raise DiagramError(f"input {name!r}: target {ref} is listed twice")
             shape = dshape
-            self._claim(d, dp, f"diagram input {name!r}")
             resolved.append((d, dp))
+        by = f"diagram input {name!r}"
+        for d, dp in resolved:     # check every target before claiming any
+            if (d, dp) in self._driven:
+                self._claim(d, dp, by)     # raises: driven twice
+        for d, dp in resolved:
+            self._claim(d, dp, by)
         self.exported_in[name] = resolved
         self.inputs[name] = shape
         return self
@@ -200,7 +210,8 @@ class Diagram(Block):
     def describe(self) -> str:
         lines = [f"Diagram {self.name!r}"]
         for name, child in self.children.items():
-            lines.append(f"  {name}: {child.describe()}")
+            # a subsystem's own lines are indented under its entry
+            lines.append(f"  {name}: " + child.describe().replace("\n", "\n    "))
         for s, sp, d, dp in self.wires:
             lines.append(f"  {s}.{sp} -> {d}.{dp}")
         return "\n".join(lines)

@@ -80,12 +80,22 @@ class Simulator:
         return (self.F.copy(), self.I.copy())
 
     def set_state(self, state: tuple):
+        """Restore a state from get_state (of this simulator or one of the same diagram).
+
+        Only the integer header (grid index, commits, delay rings) is restored
+        from I; the recorder tables that follow it depend on the last
+        ``simulate`` call's recording and are dropped (simulate rebuilds them).
+        """
         F, I = state
-        if F.shape != self.F.shape or I.shape != self.I.shape:
+        head = self.layout.orec
+        F, I = np.asarray(F), np.asarray(I)
+        if F.shape != self.F.shape or I.ndim != 1 or I.size < head + 1:
             raise ValueError(f"state of shape {F.shape}/{I.shape} does not fit this simulator "
-                             f"({self.F.shape}/{self.I.shape})")
+                             f"(F {self.F.shape}, I at least ({head + 1},))")
         self.F[:] = F
-        self.I = I.copy()
+        self.I = np.array(I[:head + 1], dtype=np.int64)
+        self.I[head] = 0          # no recorders until the next simulate
+        self.REC = np.zeros(1)
 
     # --- parameters and states by name -----------------------------------------
     def _slots(self, path):
@@ -150,11 +160,15 @@ class Simulator:
         h = float(h)
         if not (math.isfinite(h) and h > 0):
             raise ValueError(f"step h = {h!r} must be a finite number > 0")
-        if abs(float(t) - self.t) > 1e-9 * max(self.dt, abs(self.t) * 1e-6):
+        t = float(t)
+        # A master that accumulates t += h drifts from the grid time by rounding
+        # (about n eps t after n steps); accept that, reject a genuinely wrong t.
+        if not abs(t - self.t) <= 1e-3 * self.dt + 1e-12 * abs(self.t):
             raise ValueError(f"step starts at t = {t!r} but the simulator is at t = {self.t!r}")
         if inputs:
             self.set_inputs(inputs)
-        self._kernel(self.F, self.I, self.REC, self.t + h)
+        # end at the caller's t + h, so the simulator follows the master's clock
+        self._kernel(self.F, self.I, self.REC, max(t + h, self.t))
         return self.outputs()
 
     def outputs(self) -> dict:
@@ -193,9 +207,9 @@ class Simulator:
         head = self.I[: self.layout.orec + 1]
         self.I, self.REC = recording_arrays(self.layout, head, recs, rows)
         self._kernel(self.F, self.I, self.REC, t_end)
-        return self._collect(recs, rows)
+        return self._collect(recs, rows, explicit=bool(refs))
 
-    def _collect(self, recs, rows):
+    def _collect(self, recs, rows, explicit=False):
         columns, times = {}, {}
         base = self.layout.orec + 1
         for r, rec in enumerate(recs):
@@ -207,7 +221,15 @@ class Simulator:
                 columns[name] = data[:, col: col + n].reshape((count,) + tuple(shape)).copy()
                 times[name] = data[:, 0].copy()
                 col += n
-        t_axis = next(iter(times.values())) if times else np.array([self.t])
+        # res.t follows the explicit ``record`` list when there is one (it is the
+        # last recording); otherwise the first Recorder's rows
+        named = [rec.names[0] for rec in recs if rec.names]
+        if explicit and named:
+            t_axis = times[named[-1]]
+        elif named:
+            t_axis = times[named[0]]
+        else:
+            t_axis = np.array([self.t])
         return Result(t_axis, columns, times)
 
     @property
