@@ -1,12 +1,18 @@
-"""Design helpers of the paper: oscillator phases, the choice of T, settle times.
+"""Design helpers of the paper: oscillator phases, the choice of T, settle times, dithers.
 
-delta_phase      [eq:definition_variation_atan2_function]
-choose_T         [eq:restriction_choice_T_star], [eq:characteriation_T]
-settle_times     Lemma 2 / Theorem 1: H_hat and Gamma exact from 4T - 2 delta_xi T,
-                 theta_hat from T* + 2D, y from T* + 3D.
+delta_phase         [eq:definition_variation_atan2_function]
+phase_constant      c = 2 ceil((4 - (2 delta_xi - delta_zeta)) / 2), in [eq:characteriation_T]
+choose_T            [eq:restriction_choice_T_star], [eq:characteriation_T]
+                    (D = 0: [eq:characteriation_T_for_D=0], [eq:characteriation_T_for_D=0_MULTIVAR])
+settle_times        Lemma 2 / Theorem 1: H_hat and Gamma exact from 4T - 2 delta_xi T,
+                    theta_hat from T* + 2D, y from T* + 3D
+deadbeat_time       Lemma 1 ([eq:bound_PrT_single_integrator-control-vanishing_dist])
+alt_settle_factor   the alternative delay-free algorithm (Remark after Corollary 1)
+dither_frequencies  the non-resonance condition of the multivariable section
 """
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -16,11 +22,20 @@ from blocks.oscillator import check_on_circle
 
 
 def delta_phase(s1: float, s2: float) -> float:
-    """The paper's Delta(s1, s2) in (-1, 1]: the phase of (s1, s2) on S^1 in units of pi.
+    """The paper's Delta(s1, s2) in (-1, 1] [eq:definition_variation_atan2_function].
 
     With chi(0) = (s1, s2) = (sin(pi delta), cos(pi delta)), chi_1(t) = sin(pi/tau (t + delta tau)).
+    Seven cases:
+        s2 > 0:            arctan(s1/s2)/pi
+        s2 < 0, s1 >= 0:   arctan(s1/s2)/pi + 1
+        s2 < 0, s1 < 0:    arctan(s1/s2)/pi - 1
+        (1, 0) -> 1/2,  (-1, 0) -> -1/2,  (0, 1) -> 0,  (0, -1) -> 1
+    (the last two are also covered by the first two). It equals atan2(s1, s2)/pi, so it
+    depends only on the direction of (s1, s2); (0, 0) and non-finite input raise ValueError.
     """
     s1, s2 = float(s1), float(s2)
+    if not (math.isfinite(s1) and math.isfinite(s2)):
+        raise ValueError(f"delta_phase: (s1, s2) = ({s1!r}, {s2!r}) must be finite")
     if s2 > 0:
         return math.atan(s1 / s2) / math.pi
     if s2 < 0:
@@ -32,27 +47,37 @@ def delta_phase(s1: float, s2: float) -> float:
     raise ValueError("delta_phase: (s1, s2) = (0, 0) is not on the unit circle")
 
 
+def _phases(zeta0, xi0) -> tuple[float, float]:
+    return (delta_phase(*check_on_circle("zeta0", zeta0)),
+            delta_phase(*check_on_circle("xi0", xi0)))
+
+
 def phase_constant(delta_zeta: float, delta_xi: float) -> int:
-    """c = 2 ceil((4 - (2 delta_xi - delta_zeta)) / 2) of [eq:characteriation_T]."""
+    """c = 2 ceil((4 - (2 delta_xi - delta_zeta)) / 2) of [eq:characteriation_T].
+
+    A 1e-12 guard keeps a ratio that is an integer up to rounding on that integer.
+    """
     return 2 * math.ceil((4.0 - (2.0 * delta_xi - delta_zeta)) / 2.0 - 1e-12)
 
 
 def min_T_star(D: float, zeta0=(0.0, 1.0), xi0=(0.0, 1.0)) -> float:
     """The bound of [eq:restriction_choice_T_star]: T* must exceed (2 - delta_zeta + c) D."""
-    dz = delta_phase(*check_on_circle("zeta0", zeta0))
-    dx = delta_phase(*check_on_circle("xi0", xi0))
+    dz, dx = _phases(zeta0, xi0)
     return (2.0 - dz + phase_constant(dz, dx)) * float(D)
 
 
 def choose_T(T_star: float, D: float = 0.0, zeta0=(0.0, 1.0), xi0=(0.0, 1.0)) -> float:
-    """T = (2D + T*) / (4 - delta_zeta + c), after checking T* against its bound."""
+    """T = (2D + T*) / (4 - delta_zeta + c), after checking T* > (2 - delta_zeta + c) D.
+
+    Raises ValueError naming T_star, its value and the bound when T* is too small
+    (for D = 0 the bound is T* > 0). The result satisfies T > D.
+    """
     T_star, D = float(T_star), float(D)
     if not math.isfinite(D) or D < 0:
         raise ValueError(f"D = {D!r} must be finite and >= 0")
     if not math.isfinite(T_star) or T_star <= 0:
         raise ValueError(f"T_star = {T_star!r} must be finite and > 0")
-    dz = delta_phase(*check_on_circle("zeta0", zeta0))
-    dx = delta_phase(*check_on_circle("xi0", xi0))
+    dz, dx = _phases(zeta0, xi0)
     c = phase_constant(dz, dx)
     bound = (2.0 - dz + c) * D
     if D > 0 and not T_star > bound:
@@ -69,55 +94,112 @@ class SettleTimes:
     output: float       # y = y* from here (T* + 3D)
 
 
-def settle_times(T_star: float, D: float = 0.0, zeta0=(0.0, 1.0), xi0=(0.0, 1.0)) -> SettleTimes:
-    """The paper's predicted convergence times for the averaged system."""
-    T = choose_T(T_star, D, zeta0, xi0)
-    dx = delta_phase(*check_on_circle("xi0", xi0))
-    return SettleTimes(4 * T - 2 * dx * T, float(T_star) + 2 * D, float(T_star) + 3 * D)
+def settle_times(T_star: float, D: float = 0.0, zeta0=(0.0, 1.0), xi0=(0.0, 1.0),
+                 T: float | None = None) -> SettleTimes:
+    """The paper's convergence times of the averaged system (Lemma 2, Theorem 1).
+
+    hessian = 4T - 2 delta_xi T, theta = T* + 2D, output = T* + 3D, with T from
+    choose_T. When T is given instead (a user-chosen T > D), T* + 2D is replaced by
+    the time it stands for in the proof, tau_1 = (4 - delta_zeta + c) T [eq:tau1_tau2inproof].
+    """
+    dz, dx = _phases(zeta0, xi0)
+    D = float(D)
+    if T is None:
+        T = choose_T(T_star, D, zeta0, xi0)
+        theta = float(T_star) + 2 * D
+    else:
+        T = float(T)
+        theta = (4.0 - dz + phase_constant(dz, dx)) * T
+    return SettleTimes(4 * T - 2 * dx * T, theta, theta + D)
 
 
-def _resonant(w: np.ndarray, tol: float = 1e-9) -> bool:
-    n = len(w)
-    idx = range(n)
-    for i in idx:
-        others = [j for j in idx if j != i]
+def deadbeat_time(T: float, zeta0=(0.0, 1.0), t_v: float | None = None) -> float:
+    """Lemma 1: x' = -K_T x(t - T) + v is zero from this time on.
+
+    v = 0 (t_v None): 2T - delta_zeta T; v vanishing at t_v > 0:
+    2T - delta_zeta T + 2T ceil((t_v + delta_zeta T) / (2T)).
+    """
+    T = float(T)
+    dz = delta_phase(*check_on_circle("zeta0", zeta0))
+    base = 2 * T - dz * T
+    if t_v is None:
+        return base
+    return base + 2 * T * math.ceil((float(t_v) + dz * T) / (2 * T) - 1e-12)
+
+
+def alt_settle_factor(zeta0=(0.0, 1.0), chi0=(0.0, 1.0)) -> float:
+    """m with theta_av = 0 from m T on, for the alternative delay-free algorithm.
+
+    The Hessian filter with K_4T (oscillator start chi0) is dead-beat at
+    8T - 4 delta_chi T (Lemma 1 with 4T for T); theta_av' = -K_T theta_av(t - T) + v
+    with v vanishing there settles at 2T - delta_zeta T + 2T ceil((8T - 4 delta_chi T
+    + delta_zeta T) / 2T) (Lemma 1 again). Zero phases give m = 10, the paper's 10T;
+    other phases are this library's reading of the same two lemmas.
+    """
+    dz = delta_phase(*check_on_circle("zeta0", zeta0))
+    dc = delta_phase(*check_on_circle("xi0", chi0))
+    return 2.0 - dz + 2.0 * math.ceil((8.0 - 4.0 * dc + dz) / 2.0 - 1e-12)
+
+
+# --- multivariable dither frequencies ----------------------------------------------
+def resonances(mult, tol: float = 1e-9) -> list[tuple]:
+    """Violations of omega_i' not in {omega_j', (omega_j' + omega_k')/2, omega_j' + 2 omega_k',
+    omega_j' + omega_k' +- omega_l'} over distinct indices i, j, k, l (0-based tuples)."""
+    w = np.asarray(mult, dtype=float)
+    w = w / np.abs(w).min()
+    n, bad = len(w), []
+    for i in range(n):
+        others = [j for j in range(n) if j != i]
         for j in others:
             if abs(w[i] - w[j]) < tol:
-                return True
-            for k in others:
-                if k == j:
-                    continue
-                if abs(w[i] - 0.5 * (w[j] + w[k])) < tol or abs(w[i] - (w[j] + 2 * w[k])) < tol:
-                    return True
-                for l in others:
-                    if l in (j, k):
-                        continue
-                    if abs(w[i] - (w[j] + w[k] + w[l])) < tol or abs(w[i] - (w[j] + w[k] - w[l])) < tol:
-                        return True
-    return False
+                bad.append(("equal", i, j))
+        for j, k in itertools.permutations(others, 2):
+            if abs(w[i] - 0.5 * (w[j] + w[k])) < tol:
+                bad.append(("mean", i, j, k))
+            if abs(w[i] - (w[j] + 2 * w[k])) < tol:
+                bad.append(("j+2k", i, j, k))
+        for j, k, l in itertools.permutations(others, 3):
+            if abs(w[i] - (w[j] + w[k] + w[l])) < tol:
+                bad.append(("j+k+l", i, j, k, l))
+            if abs(w[i] - (w[j] + w[k] - w[l])) < tol:
+                bad.append(("j+k-l", i, j, k, l))
+    return bad
 
 
 def is_non_resonant(omegas) -> bool:
     """The condition of the multivariable section on omega_i' (distinct i, j, k, l)."""
-    w = np.asarray(omegas, dtype=float)
-    return not _resonant(w / w.min())
+    return not resonances(omegas)
 
 
-def dither_frequencies(n: int, omega: float) -> np.ndarray:
-    """n distinct frequencies omega_i' omega meeting the non-resonance condition.
+#: the paper's multipliers of the base frequency omega (omega_1 = 50 omega, omega_2 = 70 omega)
+PAPER_MULTIPLIERS = (50.0, 70.0)
 
-    Starts from the paper's pair (50, 70) and adds integer multipliers greedily
-    (smallest above the previous that keeps the set non-resonant).
+
+def dither_multipliers(n: int) -> np.ndarray:
+    """n distinct integer multipliers omega_i' meeting the non-resonance condition.
+
+    Starts from the paper's pair (50, 70) and adds, greedily, the smallest multiple of 10
+    above the last one that keeps the set non-resonant (n = 1: 50). Staying on multiples
+    of 10 keeps the averaging period Pi = 2 pi LCM{1/omega_i} at 2 pi/(10 omega), the
+    paper pair's, however many channels there are (neighbours such as 70 and 71 would
+    meet the condition too but stretch Pi tenfold).
     """
     n = int(n)
     if n < 1:
         raise ValueError(f"n = {n!r} must be >= 1")
+    mult = list(PAPER_MULTIPLIERS[:n])
+    cand = PAPER_MULTIPLIERS[-1] + 10.0
+    while len(mult) < n:
+        if not resonances(mult + [cand]):
+            mult.append(cand)
+        cand += 10.0
+    return np.array(mult)
+
+
+def dither_frequencies(n: int, omega: float) -> np.ndarray:
+    """n distinct frequencies omega_i = omega_i' omega (rad/s) meeting the non-resonance
+    condition; n = 2 gives the paper's 50 omega and 70 omega."""
+    omega = float(omega)
     if not (math.isfinite(omega) and omega > 0):
         raise ValueError(f"omega = {omega!r} must be finite and > 0")
-    mult = [50.0, 70.0][:n]
-    cand = 71.0
-    while len(mult) < n:
-        if not _resonant(np.array(mult + [cand])):
-            mult.append(cand)
-        cand += 1.0
-    return np.array(mult) * float(omega)
+    return dither_multipliers(n) * omega

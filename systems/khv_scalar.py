@@ -25,7 +25,7 @@ from .params import ScalarKHV
 def khv_controller(p: ScalarKHV) -> Diagram:
     """Controller subsystem: input y; outputs theta, theta_hat, z, Gamma, H_hat."""
     T = p.T
-    H0 = 1.0 / p.Gamma0
+    H0 = p.H_hat0            # = 1 / Gamma0
     d = Diagram("khv")
     d.add("dither", Dither(p.a, p.omega, D=p.D))
     d.add("osc_T", Oscillator(T, p.zeta0, name="zeta0"))

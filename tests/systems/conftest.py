@@ -1,0 +1,121 @@
+"""Shared simulation results for tests/systems (each closed loop runs once per session).
+
+Runs use the compiled kernels (cached on disk after the first compile) at dt = 1e-4,
+recorded with decimation except where a dither-period average is needed.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from blocks import Simulator
+
+DT = 1e-4
+
+
+class Record:
+    """Concatenated pieces of one run: rec.t, rec[name]."""
+
+    def __init__(self, parts, params):
+        self.params = params
+        names = list(parts[0].keys())
+        ts, cols, last = [], {n: [] for n in names}, -np.inf
+        for res in parts:
+            keep = res.t > last
+            ts.append(res.t[keep])
+            for n in names:
+                cols[n].append(res[n][keep])
+            last = res.t[keep][-1]
+        self.t = np.concatenate(ts)
+        self.cols = {n: np.concatenate(v) for n, v in cols.items()}
+
+    def __getitem__(self, name):
+        return self.cols[name]
+
+    def between(self, name, a, b):
+        m = (self.t >= a) & (self.t <= b)
+        return self.t[m], self.cols[name][m]
+
+
+def run_pieces(diagram, params, pieces, record, dt=DT):
+    """pieces: [(t_stop, every)]; returns a Record."""
+    sim = Simulator(diagram, dt)
+    parts = [sim.simulate(t_stop, record=record, every=every) for t_stop, every in pieces]
+    return Record(parts, params)
+
+
+@pytest.fixture(scope="session")
+def runner():
+    """run_pieces(diagram, params, [(t_stop, every)], record, dt=DT) -> Record."""
+    return run_pieces
+
+
+LOOP = ["theta_hat", "z", "Gamma", "H_hat", "y", "theta"]
+
+
+@pytest.fixture(scope="session")
+def scalar_run():
+    from systems.khv_scalar import closed_loop
+    from systems.params import ScalarKHV
+    p = ScalarKHV()
+    return run_pieces(closed_loop(p), p, [(50.0, 10), (100.0, 1)], LOOP)
+
+
+@pytest.fixture(scope="session")
+def scalar_exp_run():
+    from systems.exp_scalar import exp_closed_loop
+    from systems.params import ScalarExp
+    p = ScalarExp()
+    return run_pieces(exp_closed_loop(p), p, [(60.0, 100)], LOOP)
+
+
+def _multivar(omega):
+    from systems.khv_multivar import multivar_closed_loop
+    from systems.params_multivar import MultivarKHV
+    p = MultivarKHV(omega=omega)
+    return run_pieces(multivar_closed_loop(p), p, [(60.0, 20)], LOOP)
+
+
+@pytest.fixture(scope="session")
+def multivar_run():
+    return _multivar(10.0)
+
+
+@pytest.fixture(scope="session")
+def multivar_literal_run():
+    return _multivar(1.0)
+
+
+@pytest.fixture(scope="session")
+def multivar_exp_run():
+    from systems.exp_multivar import exp_multivar_closed_loop
+    from systems.params_multivar import MultivarExp
+    p = MultivarExp()
+    return run_pieces(exp_multivar_closed_loop(p), p, [(60.0, 100)], LOOP)
+
+
+@pytest.fixture(scope="session")
+def alt_run():
+    from systems.khv_alternative import alt_closed_loop
+    from systems.params import AltKHV
+    p = AltKHV()
+    return run_pieces(alt_closed_loop(p), p, [(45.0, 10), (80.0, 1)], LOOP)
+
+
+ERRORS = ["theta_err", "z_err", "Gamma_err", "H_err", "norm"]
+
+
+@pytest.fixture(scope="session")
+def averaged_run():
+    from systems.averaged import averaged_khv
+    from systems.params import ScalarKHV
+    p = ScalarKHV()
+    return run_pieces(averaged_khv(p), p, [(100.0, 10)], ERRORS)
+
+
+@pytest.fixture(scope="session")
+def averaged_exp_run():
+    from systems.averaged import averaged_exp
+    from systems.params import ScalarExp
+    p = ScalarExp()
+    return run_pieces(averaged_exp(p), p, [(100.0, 10)], ERRORS)
