@@ -1,0 +1,536 @@
+"""FMI 2.0 call-sequence fuzzing with hypothesis' stateful testing (run in a child process).
+
+Every example is one FMU instance's life: instantiate, then up to ``steps`` random calls
+among setupExperiment, enter/exitInitializationMode, set/get of every variable (and of
+unknown or wrongly typed value references), doStep with odd step sizes and start
+times, get/set/free/serialize/deserialize (also corrupted) FMU state, reset,
+terminate, free, and a second instance living next to it; the teardown frees what is left.
+
+A reference model of the FMI 2.0 co-simulation state machine and of the FMU's
+documented behaviour predicts the allowed statuses:
+  * a legal call with valid arguments must return fmi2OK (doStep too);
+  * exitInitializationMode must fail exactly when the parameters are invalid (ground
+    truth: the same ``fmu_build.models`` spec builder the FMU runs);
+  * a bad input, a bad step size or a wrong start time: doStep fmi2Discard/fmi2Error,
+    nothing changes, and the master can go on;
+  * an unknown or wrongly typed value reference, corrupt serialized state, a state of
+    another model: fmi2Error/fmi2Fatal (never fmi2OK);
+  * set_state restores the outputs bit for bit; reset restores the defaults.
+Calls the standard forbids in the current state are made too; they must not crash or
+hang, their statuses are counted (``illegal``) and, where the FMU accepted one with
+a side effect, the model stops predicting for that instance.
+After fmi2Fatal nothing but fmi2FreeInstance is called. pythonfmu 0.7.0 drops the
+slave object's references twice after a fatal (see test_fmi_fuzz.test_fatal_then_free);
+``compensate`` (on by default) holds one reference per slave so that this one known
+defect does not end the fuzzing process.
+"""
+from __future__ import annotations
+
+import ctypes
+import gc
+import math
+import random
+import time
+import traceback
+from collections import Counter
+
+import numpy as np
+from hypothesis import HealthCheck, Phase, settings
+from hypothesis import strategies as st
+from hypothesis.stateful import (Bundle, RuleBasedStateMachine, consumes, initialize, multiple,
+                                 rule, run_state_machine_as_test)
+
+from fmi_harness import DISCARD, ERROR, FATAL, OK, STATUS, FMULib
+
+NAN, INF = float("nan"), float("inf")
+
+#: value choices per parameter key (valid and invalid mixed; validity is decided by the builder)
+CHOICES = {
+    "T_star": [40.0, 45.0, 4.0, 1.0, NAN],
+    "D": [5.0, 0.0, 0.5, -1.0, 5e-5],
+    "a": [0.5, 0.3, 0.0, 2.0],
+    "omega": [1000.0, 1500.0, 10.0],
+    "theta0": [-5.0, 0.0, 3.0],
+    "z0": [0.1, 0.0],
+    "Gamma0": [-0.9, -2.0, 0.0],
+    "dt": [1e-4, 2.5e-4, 0.0, 1e-3, NAN],
+    "y_star": [5.0, -1.0],
+    "theta_star": [2.0, 0.0],
+    "H_star": [-0.8, 0.8, 0.0],
+    "theta_history": [-5.0, 1.0],
+}
+CIRCLE = [(0.0, 1.0), (1.0, 0.0), (0.0, -1.0), (0.5, 0.5)]
+MODES = ["extrapolate", "hold", "cubic", "quintic"]
+INPUTS = [1.0, -3.5, 4.2, 20.0, NAN, INF, -INF]
+STEPS = [1e-3, 1e-4, 3.7e-4, 2.5e-3, 1e-7, 1e-2, 0.0, -1e-3, NAN, INF]
+STARTS = ["now", "now", "now", "now", "ahead", "behind", "rounding"]
+CORRUPT = ["none", "none", "truncate", "garbage", "empty", "foreign"]
+
+REG: dict = {}        # instance name -> the pythonfmu slave object (one strong reference)
+
+#: deviations of the FMU found by this fuzzer and reported; counted instead of failing, so
+#: that the fuzzing goes on to find others. (label prefix, status) -> description
+KNOWN = {
+    ("fmi2getReal(unknown vr 4294967295)", OK):
+        "fmi2GetReal with value reference 0xFFFFFFFF returns fmi2OK and the value of the last "
+        "variable (pythonfmu passes the reference as a C int, -1, and the slave indexes a "
+        "Python list with it)",
+    ("fmi2setReal(wrong type)", OK):
+        "fmi2SetReal on the String parameter input_mode returns fmi2OK and stores the number "
+        "(the next exitInitializationMode then fails on input_mode = '1.0')",
+}
+
+
+def install_registry():
+    import pythonfmu.fmi2slave as pf
+
+    if getattr(pf.Fmi2Slave.__init__, "_ptes_registry", False):
+        return
+    orig = pf.Fmi2Slave.__init__
+
+    def init(self, **kw):
+        orig(self, **kw)
+        REG[kw["instance_name"]] = self
+    init._ptes_registry = True
+    pf.Fmi2Slave.__init__ = init
+
+
+def compensate_fatal(name):
+    """pythonfmu 0.7.0 decrefs (instance, class, log queue) in handle_py_exception and again
+    in the destructor; give them back the reference the destructor will take."""
+    obj = REG.get(name)
+    if obj is None:
+        return
+    for o in (obj, type(obj), obj.log_queue):
+        ctypes.pythonapi.Py_IncRef(ctypes.py_object(o))
+
+
+class Ctx:
+    lib: FMULib = None
+    spec = None
+    collect = None
+    count = 0
+    steps_done = 0
+    calls = Counter()
+    statuses = Counter()
+    illegal = Counter()
+    known = Counter()
+    foreign_blob = b""
+    compensate = True
+
+
+CTX = Ctx()
+
+
+def _same(a, b):
+    return len(a) == len(b) and all((x == y) or (x != x and y != y) for x, y in zip(a, b))
+
+
+class FMIMachine(RuleBasedStateMachine):
+    states = Bundle("states")
+    blobs = Bundle("blobs")
+
+    def __init__(self):
+        super().__init__()
+        CTX.count += 1
+        self.lib = CTX.lib
+        self.name = f"fz{CTX.count}"
+        self.inst = self.lib.instantiate(self.name)
+        assert self.inst is not None, "fmi2Instantiate returned NULL"
+        self.live_states = []
+        self._fresh()
+
+    # --- the reference model ------------------------------------------------------
+    def _fresh(self):
+        lib = self.lib
+        self.phase = "inst"            # inst | init | step | term | error | fatal | freed
+        self.defined = True
+        self.t = 0.0
+        self.params = {v.name: (v.start if v.type == "String" else float(v.start))
+                       for v in lib.md.modelVariables if v.causality == "parameter"}
+        self.inputs = {v.name: float(v.start) if v.start is not None else 0.0
+                       for v in lib.md.modelVariables if v.causality == "input"}
+
+    def _params_valid(self) -> bool:
+        try:
+            CTX.spec.build(CTX.collect(CTX.spec, dict(self.params)))
+            return True
+        except ValueError:
+            return False
+
+    def _snapshot(self):
+        return dict(phase=self.phase, defined=self.defined, t=self.t, params=dict(self.params),
+                    inputs=dict(self.inputs), outputs=self._outputs() if self.phase in ("step", "term")
+                    and self.defined else None)
+
+    def _restore(self, snap):
+        self.phase, self.defined, self.t = snap["phase"], snap["defined"], snap["t"]
+        self.params, self.inputs = dict(snap["params"]), dict(snap["inputs"])
+
+    def _outputs(self):
+        st_, vals = self.inst.get_real([self.lib.vr[n] for n in self.lib.names("output")])
+        assert st_ == OK, (st_, self.inst.messages()[-3:])
+        return vals
+
+    def _tail(self):
+        return " | ".join(self.inst.messages()[-3:])
+
+    def _call(self, label, fn, allowed=(OK,), legal=True, side_effect=True):
+        """Make one call unless the instance is gone; check its status against the model."""
+        if self.phase in ("fatal", "freed"):
+            return None
+        phase = self.phase
+        out = fn()
+        status = out[0] if isinstance(out, tuple) else out
+        CTX.calls[label] += 1
+        CTX.statuses[(label, STATUS.get(status, str(status)))] += 1
+        assert status in STATUS, f"{label}: status {status} is not an fmi2Status"
+        if not legal:
+            CTX.illegal[(label, phase, STATUS[status])] += 1
+            if status == OK and side_effect:
+                self.defined = False
+        elif self.defined and status not in allowed:
+            known = KNOWN.get((label, status))
+            assert known, (f"{label} in phase {phase}: got {STATUS[status]}, allowed "
+                           f"{[STATUS[a] for a in allowed]}; log: {self._tail()}")
+            CTX.known[known] += 1
+            if side_effect or label.startswith("fmi2setReal"):
+                self.defined = False
+        if status == FATAL:
+            if CTX.compensate:
+                compensate_fatal(self.name)
+            self.phase = "fatal"
+        elif status == ERROR and legal:
+            self.phase = "error"
+        return out
+
+    # --- rules ------------------------------------------------------------------------
+    @initialize(how=st.sampled_from(["full"] * 2 + ["small"] * 6 + ["none", "setup", "enter"]),
+                mode=st.integers(0, 2))
+    def start(self, how, mode):
+        """Most lives start with the ordinary initialisation (so that stepping gets explored)."""
+        if how == "none":
+            return
+        self.setup_experiment(0.0)
+        if how == "setup":
+            return
+        self.enter_init()
+        if how == "enter":
+            return
+        if how == "small":        # short delays: small states, fast serialisation
+            for key, value in (("D", 0.0 if "T_star" in self.params else 0.5), ("T_star", 4.0)):
+                if key in self.params:
+                    self.inst.set_real([self.lib.vr[key]], [value])
+                    self.params[key] = value
+        self.set_input_mode(mode % 2)
+        self.exit_init()
+
+    @rule(n=st.integers(1, 6), pick=st.integers(0, 3))
+    def run_steps(self, n, pick):
+        """A few ordinary communication steps with a finite input."""
+        if self.phase != "step" or not self.defined:
+            return
+        for _ in range(n):
+            for name in self.lib.names("input"):
+                self.set_input(pick, self.lib.names("input").index(name))
+            self.do_step("now", (1e-3, 2.5e-3, 1e-2, 3.7e-4)[pick])
+
+    @rule(start=st.sampled_from([0.0, 0.0, 1.0, -2.0]))
+    def setup_experiment(self, start):
+        legal = self.phase == "inst"
+        # outside 'inst' the FMU only records the start time for a later build: no effect now
+        st_ = self._call("fmi2SetupExperiment", lambda: self.inst.setup(start), legal=legal,
+                         side_effect=False)
+        if st_ == OK and self.phase in ("inst", "init"):     # in 'init' the FMU still takes it
+            self.t = start
+
+    @rule()
+    def enter_init(self):
+        legal = self.phase == "inst"
+        if self._call("fmi2EnterInitializationMode", self.inst.enter_init, legal=legal,
+                      side_effect=False) == OK and legal:
+            self.phase = "init"
+
+    @rule()
+    def exit_init(self):
+        legal = self.phase == "init"
+        valid = self._params_valid() if legal else True
+        st_ = self._call("fmi2ExitInitializationMode", self.inst.exit_init,
+                         allowed=(OK,) if valid else (ERROR, FATAL), legal=legal,
+                         side_effect=self.phase not in ("step", "term"))
+        if st_ == OK and legal and self.defined:
+            self.phase = "step"
+
+    @rule(key=st.sampled_from(sorted(CHOICES)), pick=st.integers(0, 9))
+    def set_parameter(self, key, pick):
+        names = [n for n in self.params if n == key]
+        if not names:
+            return
+        value = CHOICES[key][pick % len(CHOICES[key])]
+        legal = self.phase in ("inst", "init")
+        vr = self.lib.vr[key]
+        st_ = self._call("fmi2SetReal(parameter)", lambda: self.inst.set_real([vr], [value]),
+                         legal=legal, side_effect=False)
+        if st_ == OK and legal:
+            self.params[key] = value
+        elif st_ == OK and self.defined:        # fixed after initialisation: ignored (logged)
+            got = self.inst.get_real([vr])
+            assert got[0] == OK and _same(got[1], [self.params[key]]), \
+                f"fixed parameter {key} changed after initialisation to {got[1]}"
+
+    @rule(which=st.sampled_from(["zeta0", "xi0"]), pick=st.integers(0, 3))
+    def set_circle(self, which, pick):
+        names = [f"{which}_1", f"{which}_2"]
+        if names[0] not in self.params:
+            return
+        value = CIRCLE[pick]
+        legal = self.phase in ("inst", "init")
+        vrs = [self.lib.vr[n] for n in names]
+        if self._call("fmi2SetReal(parameter)", lambda: self.inst.set_real(vrs, list(value)),
+                      legal=legal, side_effect=False) == OK and legal:
+            self.params.update(zip(names, value))
+
+    @rule(pick=st.integers(0, len(MODES) - 1))
+    def set_input_mode(self, pick):
+        legal = self.phase in ("inst", "init")
+        vr = self.lib.vr["input_mode"]
+        if self._call("fmi2SetString", lambda: self.inst.set_string([vr], [MODES[pick]]),
+                      legal=legal, side_effect=False) == OK and legal:
+            self.params["input_mode"] = MODES[pick]
+
+    @rule(pick=st.integers(0, len(INPUTS) - 1), which=st.integers(0, 7))
+    def set_input(self, pick, which):
+        names = self.lib.names("input")
+        name = names[which % len(names)]
+        legal = self.phase in ("inst", "init", "step")
+        if self.phase == "term":
+            legal = True        # harmless: the FMU keeps the value, nothing steps any more
+        if self._call("fmi2SetReal(input)", lambda: self.inst.set_real([self.lib.vr[name]], [INPUTS[pick]]),
+                      legal=legal, side_effect=False) == OK and legal:
+            self.inputs[name] = INPUTS[pick]
+
+    @rule(which=st.integers(0, 99))
+    def set_output(self, which):
+        outs = self.lib.names("output")
+        vr = self.lib.vr[outs[which % len(outs)]]
+        # FMI 2.0 forbids setting an output; the FMU logs an error and ignores it
+        self._call("fmi2SetReal(output)", lambda: self.inst.set_real([vr], [1.0]), legal=False,
+                   side_effect=False)
+
+    @rule(which=st.integers(0, 99))
+    def get_reals(self, which):
+        reals = self.lib.names(vtype="Real")
+        names = [reals[which % len(reals)], reals[(which * 7 + 3) % len(reals)]]
+        legal = self.phase in ("init", "step", "term", "error")
+        allowed = (OK,)
+        outs = set(self.lib.names("output"))
+        if self.phase == "init" and outs & set(names) and not self._params_valid():
+            allowed = (ERROR, FATAL)     # outputs in initialisation mode need valid parameters
+        out = self._call("fmi2GetReal", lambda: self.inst.get_real([self.lib.vr[n] for n in names]),
+                         allowed=allowed, legal=legal, side_effect=False)
+        if out is None or out[0] != OK or not self.defined:
+            return
+        for n, v in zip(names, out[1]):
+            if n in self.params:
+                assert _same([v], [self.params[n]]), f"{n} reads {v}, set to {self.params[n]}"
+
+    @rule()
+    def get_string(self):
+        legal = self.phase in ("init", "step", "term", "error")
+        out = self._call("fmi2GetString", lambda: self.inst.get_string([self.lib.vr["input_mode"]]),
+                         legal=legal, side_effect=False)
+        if out is not None and out[0] == OK and self.defined:
+            assert out[1] == [self.params["input_mode"]]
+
+    @rule(gate=st.integers(0, 3), vr=st.sampled_from([9999, 2 ** 31 - 1, -1, "type"]),
+          op=st.sampled_from(["getReal", "setReal", "getString", "setString"]))
+    def bad_reference(self, gate, vr, op):
+        """An unknown value reference (9999, 2^31 - 1, 0xFFFFFFFF) or one of the wrong type.
+        Gated (1 in 4) because the expected fmi2Fatal ends the instance's life."""
+        if gate:
+            return
+        if vr == "type":
+            vr = self.lib.vr["input_mode"] if op in ("getReal", "setReal") else \
+                self.lib.vr[self.lib.names(vtype="Real")[0]]
+            label = f"fmi2{op}(wrong type)"
+        else:
+            vr, label = vr % 2 ** 32, f"fmi2{op}(unknown vr {vr % 2 ** 32})"
+        fn = {"getReal": lambda: self.inst.get_real([vr]),
+              "setReal": lambda: self.inst.set_real([vr], [1.0]),
+              "getString": lambda: self.inst.get_string([vr]),
+              "setString": lambda: self.inst.set_string([vr], ["hold"])}[op]
+        self._call(label, fn, allowed=(ERROR, FATAL), side_effect=False)
+
+    @rule(start=st.sampled_from(STARTS), h=st.sampled_from(STEPS))
+    def do_step(self, start, h):
+        t = {"now": self.t, "ahead": self.t + 0.5, "behind": self.t - 1e-3,
+             "rounding": self.t + 1e-13}[start]
+        legal = self.phase == "step"
+        good = (start in ("now", "rounding") and 0 < h < INF
+                and all(math.isfinite(u) for u in self.inputs.values()))
+        st_ = self._call("fmi2DoStep", lambda: self.inst.do_step(t, h),
+                         allowed=(OK,) if good else (DISCARD, ERROR), legal=legal)
+        if st_ is None or not legal or not self.defined:
+            return
+        if st_ == OK:
+            self.t = t + h
+            out = self._outputs()
+            assert all(math.isfinite(v) for v in out), f"non-finite outputs {out} after a good step"
+            CTX.steps_done += 1
+
+    @rule(start=st.sampled_from(STARTS), h=st.sampled_from(STEPS))
+    def do_step_again(self, start, h):
+        self.do_step(start, h)
+
+    @rule(n=st.integers(1, 6), pick=st.integers(0, 3))
+    def run_steps_again(self, n, pick):
+        self.run_steps(n, pick)
+
+    @rule(target=states)
+    def get_state(self):
+        snap = self._snapshot() if self.phase not in ("fatal", "freed") else None
+        out = self._call("fmi2GetFMUstate", self.inst.get_state, side_effect=False)
+        if out is None or out[0] != OK:
+            return multiple()
+        self.live_states.append(out[1])
+        return (out[1], snap)
+
+    @rule(s=states)
+    def set_state(self, s):
+        ptr, snap = s
+        if not any(ptr is p for p in self.live_states):
+            return
+        # the FMU state includes where the instance is in its life (initialised or not)
+        legal = snap["defined"] and self.phase not in ("error",)
+        st_ = self._call("fmi2SetFMUstate", lambda: self.inst.set_state(ptr), legal=legal)
+        if st_ == OK and legal and self.defined:
+            self._restore(snap)
+            if snap["outputs"] is not None:
+                assert self._outputs() == snap["outputs"], "fmi2SetFMUstate did not restore the outputs"
+
+    @rule(s=consumes(states))
+    def free_state(self, s):
+        ptr, _ = s
+        if not any(ptr is p for p in self.live_states):
+            return
+        st_ = self._call("fmi2FreeFMUstate", lambda: self.inst.free_state(ptr), side_effect=False)
+        if st_ is not None:
+            self.live_states = [p for p in self.live_states if p is not ptr]
+
+    @rule(target=blobs, s=states)
+    def serialize(self, s):
+        ptr, snap = s
+        if not any(ptr is p for p in self.live_states):
+            return multiple()
+        out = self._call("fmi2SerializeFMUstate", lambda: self.inst.serialize(ptr), side_effect=False)
+        if out is None or out[0] != OK:
+            return multiple()
+        return (out[1], snap)
+
+    @rule(target=states, b=blobs, how=st.sampled_from(CORRUPT))
+    def deserialize(self, b, how):
+        data, snap = b
+        data = {"none": data, "truncate": data[:-1], "garbage": b"\x00garbage" + data[8:],
+                "empty": b"", "foreign": CTX.foreign_blob}[how]
+        out = self._call("fmi2DeSerializeFMUstate", lambda: self.inst.deserialize(data),
+                         allowed=(OK,) if how in ("none", "foreign") else (ERROR, FATAL),
+                         side_effect=False)
+        if out is None or out[0] != OK:
+            return multiple()
+        self.live_states.append(out[1])
+        if how == "foreign":       # a state of another model: setting it must fail
+            return (out[1], dict(snap, foreign=True, phase="foreign", defined=False))
+        return (out[1], snap)
+
+    @rule(s=states)
+    def set_foreign_state(self, s):
+        ptr, snap = s
+        if not snap.get("foreign") or not any(ptr is p for p in self.live_states):
+            return
+        self._call("fmi2SetFMUstate(foreign)", lambda: self.inst.set_state(ptr), allowed=(ERROR, FATAL),
+                   side_effect=False)
+
+    @rule()
+    def reset(self):
+        legal = self.phase not in ("fatal", "freed")
+        if self._call("fmi2Reset", self.inst.reset, legal=legal) == OK:
+            self._fresh()
+
+    @rule()
+    def terminate(self):
+        legal = self.phase == "step"
+        if self._call("fmi2Terminate", self.inst.terminate, legal=legal, side_effect=False) == OK \
+                and legal:
+            self.phase = "term"
+
+    @rule()
+    def free_instance(self):
+        if self.phase == "freed":
+            return
+        self._free()
+
+    @rule()
+    def second_instance(self):
+        """Another instance lives and dies next to this one without disturbing it."""
+        if self.phase in ("fatal", "freed"):
+            return
+        before = self._outputs() if self.phase in ("step", "term") and self.defined else None
+        other = self.lib.instantiate(self.name + "_b")
+        assert other is not None
+        try:
+            assert other.init(0.0) == OK, other.messages()
+            assert other.do_step(0.0, 1e-3) == OK, other.messages()
+        finally:
+            other.free()
+            REG.pop(self.name + "_b", None)
+        CTX.calls["second instance"] += 1
+        if before is not None:
+            assert self._outputs() == before, "a second instance changed this instance's outputs"
+
+    def _free(self):
+        if self.phase != "fatal":
+            for ptr in self.live_states:
+                self.inst.free_state(ptr)
+        self.live_states = []
+        self.inst.free()
+        CTX.calls["fmi2FreeInstance"] += 1
+        REG.pop(self.name, None)
+        self.phase = "freed"
+
+    def teardown(self):
+        if self.phase != "freed":
+            self._free()
+        if CTX.count % 25 == 0:
+            gc.collect()
+
+
+def fuzz(spec: dict) -> dict:
+    """spec: fmu, unzip, model, examples, steps, seed, foreign (a serialized state of another
+    model or ''), compensate."""
+    from fmu_build import models
+
+    install_registry()
+    CTX.lib = FMULib(spec["fmu"], spec.get("unzip"))
+    CTX.spec = models.get_spec(spec["model"])
+    CTX.collect = models.collect
+    CTX.compensate = spec.get("compensate", True)
+    if spec.get("foreign"):
+        with open(spec["foreign"], "rb") as fh:
+            CTX.foreign_blob = fh.read()
+    random.seed(spec["seed"])
+    np.random.seed(spec["seed"] % 2 ** 32)
+    t0 = time.perf_counter()
+    failure = None
+    try:
+        run_state_machine_as_test(FMIMachine, settings=settings(
+            max_examples=spec["examples"], stateful_step_count=spec["steps"], deadline=None,
+            database=None, derandomize=False, phases=[Phase.generate, Phase.shrink],
+            suppress_health_check=list(HealthCheck), print_blob=False))
+    except Exception:
+        failure = traceback.format_exc()[-6000:]
+    gc.collect()
+    return {"sequences": CTX.count, "calls": sum(CTX.calls.values()), "good_steps": CTX.steps_done,
+            "seconds": time.perf_counter() - t0, "failure": failure,
+            "statuses": {f"{k[0]} -> {k[1]}": v for k, v in sorted(CTX.statuses.items())},
+            "illegal": {f"{k[0]} in {k[1]} -> {k[2]}": v for k, v in sorted(CTX.illegal.items())},
+            "known": dict(CTX.known)}
