@@ -124,36 +124,38 @@ class Simulator:
 
         values: name -> value, held constant; coeffs: name -> (c0, c1, c2, c3)
         per element, so the input is c0 + c1 (s - t) + c2 (s - t)^2 + c3 (s - t)^3.
+        Everything is checked before anything is written: a rejected call leaves
+        the state exactly as it was.
         """
         lay = self.layout
+        rows = [self._input_rows(name, np.ravel(np.asarray(val, dtype=float)), None)
+                for name, val in (values or {}).items()]
+        rows += [self._input_rows(name, None, np.asarray(cs, dtype=float))
+                 for name, cs in (coeffs or {}).items()]
+        for base, block in rows:
+            self.F[base: base + block.size] = block.ravel()
         self.F[lay.otf + 3] = self.t
-        for name, val in (values or {}).items():
-            self._write_input(name, np.ravel(np.asarray(val, dtype=float)), None)
-        for name, cs in (coeffs or {}).items():
-            self._write_input(name, None, np.asarray(cs, dtype=float))
         self._outputs(self.t, self.F, self.I)
 
-    def _write_input(self, name, value, coeffs):
+    def _input_rows(self, name, value, coeffs):
+        """(offset in F, n x 4 polynomial coefficients) of a validated input."""
         lay = self.layout
         if name not in lay.ext:
             raise DiagramError(f"unknown input {name!r}; inputs: {lay.ext_order}")
         off, n = lay.ext[name]
-        base = lay.oext + 4 * off
-        block = self.F[base: base + 4 * n].reshape(n, 4)
+        block = np.zeros((n, 4))
         if coeffs is not None:
-            c = coeffs.reshape(n, -1) if coeffs.size == 4 * n else None
-            if c is None:
+            if coeffs.size != 4 * n:
                 raise ValueError(f"input {name!r}: coefficients must have shape ({n}, 4)")
-            value = c[:, 0]
-        if value.size != n:
+            block[:, :] = coeffs.reshape(n, 4)
+            value = block[:, 0]
+        elif value.size != n:
             raise ValueError(f"input {name!r} expects {n} value(s), got {value.size}")
-        if not np.all(np.isfinite(value)) or (coeffs is not None and not np.all(np.isfinite(coeffs))):
-            raise ValueError(f"input {name!r} = {value.tolist()} must be finite")
-        block[:] = 0.0
-        if coeffs is not None:
-            block[:, :] = c
         else:
             block[:, 0] = value
+        if not np.all(np.isfinite(block)):
+            raise ValueError(f"input {name!r} = {value.tolist()} must be finite")
+        return lay.oext + 4 * off, block
 
     def advance(self, t: float, h: float, inputs: dict | None = None) -> dict:
         """Advance from t (must be the current time) to t + h; return the outputs."""

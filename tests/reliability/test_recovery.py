@@ -79,12 +79,6 @@ def test_native_retry_is_bit_identical(make_sim, kind):
         assert np.array_equal(state[0], ref_state[0])
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "Simulator.set_inputs writes the input reference time F[otf + T_REF] = t before it "
-    "validates the values, so a rejected advance(t, h, {'y': nan}) leaves T_REF moved; a "
-    "retry that sends the input again is unaffected, one that relies on the held polynomial "
-    "input is not. Fix: validate all values/coefficients first, then write (blocks/engine/"
-    "simulator.py, Simulator.set_inputs)"))
 @pytest.mark.parametrize("kind", ["nan", "inf"])
 def test_native_rejected_step_leaves_state_unchanged(make_sim, kind):
     sim = make_sim()
