@@ -43,36 +43,13 @@ from .base import Block, check_finite
 GAMMA_MAX_FACTOR = 1e3
 
 
-def gamma_filter_output(t, x, p, K, H_delayed, Ny, Gamma):
-    for i in range(Gamma.shape[0]):
-        Gamma[i] = x[i]
-
-
-def gamma_filter_derivative(t, x, p, K, H_delayed, Ny, dx):
-    """The Riccati right-hand side on the Gamma entries alone (x, dx of size 1 or n*n)."""
-    k = K[0]
-    m = dx.shape[0]
-    if m == 1:
-        dx[0] = k * x[0] * x[0] * (H_delayed[0] - Ny[0])
-        return
-    n = int(round(m ** 0.5))
-    for i in range(n):
-        for j in range(n):
-            acc = 0.0
-            for a in range(n):
-                g_ia = x[i * n + a]
-                for b in range(n):
-                    acc += g_ia * (H_delayed[a * n + b] - Ny[a * n + b]) * x[b * n + j]
-            dx[i * n + j] = k * acc
-
-
-def gamma_filter_guarded_output(t, x, p, K, H_delayed, Ny, Gamma, clamped):
+def gamma_filter_output(t, x, p, K, H_delayed, Ny, Gamma, clamped):
     for i in range(Gamma.shape[0]):
         Gamma[i] = x[i]
     clamped[0] = x[Gamma.shape[0]]
 
 
-def gamma_filter_guarded_derivative(t, x, p, K, H_delayed, Ny, dx):
+def gamma_filter_derivative(t, x, p, K, H_delayed, Ny, dx):
     """Block state [Gamma (1 or n*n), clamp count]: the Riccati equation and count' = 0."""
     k = K[0]
     m = dx.shape[0] - 1
@@ -138,8 +115,8 @@ class GammaFilter(Block):
     the output ``clamped`` (state ``clamped``).
     """
 
-    output_fn = staticmethod(gamma_filter_guarded_output)
-    derivative_fn = staticmethod(gamma_filter_guarded_derivative)
+    output_fn = staticmethod(gamma_filter_output)
+    derivative_fn = staticmethod(gamma_filter_derivative)
     project_fn = staticmethod(gamma_filter_project)
 
     def __init__(self, Gamma0=-1.0, gamma_max: float | None = None):

@@ -34,16 +34,20 @@ def test_gamma_is_inverse_of_hessian_filter():
     H = np.array([[-2.0, -0.5], [-0.5, -3.0]])
     G = np.linalg.inv(H)
     Hd, Ny = rng.normal(size=(n, n)), rng.normal(size=(n, n))
-    dH, dG = np.zeros(n * n), np.zeros(n * n)
+    # the Gamma filter's state is [Gamma entries, clamp count]; the count has derivative 0
+    dH, dG = np.zeros(n * n), np.full(n * n + 1, np.nan)
     hessian_filter_derivative(0.0, H.ravel(), np.zeros(0), np.array([K]), Hd.ravel(), Ny.ravel(), dH)
-    gamma_filter_derivative(0.0, G.ravel(), np.zeros(0), np.array([K]), Hd.ravel(), Ny.ravel(), dG)
+    gamma_filter_derivative(0.0, np.append(G.ravel(), 0.0), np.zeros(1), np.array([K]), Hd.ravel(),
+                            Ny.ravel(), dG)
     np.testing.assert_allclose(dH.reshape(n, n), -K * (Hd - Ny), rtol=0, atol=1e-15)
-    np.testing.assert_allclose(dG.reshape(n, n), -G @ dH.reshape(n, n) @ G, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(dG[:-1].reshape(n, n), -G @ dH.reshape(n, n) @ G, rtol=0, atol=1e-14)
+    assert dG[-1] == 0.0
     # scalar: Gamma' = K Gamma^2 [H_d - N y]
-    d1 = np.zeros(1)
-    gamma_filter_derivative(0.0, np.array([-0.9]), np.zeros(0), np.array([K]), np.array([1.5]),
+    d1 = np.full(2, np.nan)
+    gamma_filter_derivative(0.0, np.array([-0.9, 0.0]), np.zeros(1), np.array([K]), np.array([1.5]),
                             np.array([0.2]), d1)
     assert d1[0] == pytest.approx(K * 0.81 * 1.3, rel=1e-15)
+    assert d1[1] == 0.0
 
 
 def test_filter_validation():
