@@ -35,7 +35,10 @@ MAX_CONDITION = 1e12
 # --- small validators (shared with params_multivar) ------------------------------
 def finite(name, v) -> float:
     """A finite scalar (rejects vectors with the number of entries found)."""
-    arr = np.asarray(v, dtype=float)
+    try:
+        arr = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} = {v!r} must be a number") from None
     if arr.size != 1:
         raise ValueError(f"{name} = {np.ravel(arr).tolist()} must be a single number "
                          f"(got {arr.size} values)")

@@ -93,7 +93,7 @@ def _common(p, default_Gamma0):
     p.a = vector("a", p.a, n, broadcast=True)
     for i, ai in enumerate(p.a):
         if ai <= 0:
-            raise ValueError(f"a = {p.a.tolist()} must be > 0 (channel {i + 1} is {ai!r})")
+            raise ValueError(f"a = {p.a.tolist()} must be > 0 (channel {i + 1} is {float(ai)!r})")
     p.omega = positive("omega", p.omega)
     p.Gamma0, p.H_hat0 = matrix_start(p.Gamma0, p.H_hat0, n, default_Gamma0)
     p.frequencies = dither_frequencies(n, p.omega)
@@ -182,7 +182,7 @@ class MultivarExp(Rebuildable):
         self.w_r = positive("w_r", self.w_r)
         for i, ci in enumerate(self.c):
             if ci <= 0:
-                raise ValueError(f"c = {self.c.tolist()} must be > 0 (channel {i + 1} is {ci!r})")
+                raise ValueError(f"c = {self.c.tolist()} must be > 0 (channel {i + 1} is {float(ci)!r})")
         sym = 0.5 * (self.K + self.K.T)
         eig = np.linalg.eigvalsh(sym)
         if eig.min() <= 0:
