@@ -1,0 +1,214 @@
+"""`ptes fmu build`, `ptes cosim` and `ptes demo` (registered by systems.cli).
+
+    ptes fmu build [--out DIR] [--dim N] [--with-ref] [--jobs J]
+    ptes cosim --controller F.fmu --plant F.fmu [--t-end S] [--step S] [--out FILE.csv] [--plot FILE.png]
+    ptes cosim --ssp FILE.ssp [...]
+    ptes demo --out DIR
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+
+def _progress_wanted(quiet: bool) -> bool:
+    return not quiet and sys.stderr.isatty()
+
+
+def _parse_sets(items) -> dict:
+    out = {}
+    for item in items or []:
+        name, eq, value = item.partition("=")
+        if not eq or "." not in name:
+            raise ValueError(f"--set {item!r} must be INSTANCE.NAME=VALUE, e.g. ctrl.input_mode=hold")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            out[name.strip()] = value.strip()
+    return out
+
+
+def cmd_fmu_build(args) -> int:
+    from .build import BuildError, build_all
+
+    log = (lambda m: None) if args.quiet else print
+    try:
+        build_all(args.out, dim=args.dim, with_ref=args.with_ref, jobs=args.jobs, log=log)
+    except (BuildError, KeyError) as e:
+        print(f"ptes: error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def _experiment(path) -> tuple:
+    from fmpy import read_model_description
+
+    ex = read_model_description(str(path)).defaultExperiment
+    if ex is None:
+        return 0.0, None, None
+    f = lambda v: None if v is None else float(v)
+    return f(ex.startTime) or 0.0, f(ex.stopTime), f(ex.stepSize)
+
+
+def run_cosim(controller=None, plant=None, ssp=None, t_end=None, step=None, record_every=0.01,
+              sets=None, progress=False):
+    """Co-simulate controller + plant (or an SSP); returns (Result, columns in the ptes layout)."""
+    from .master import CoSimError, controller_plant, from_ssp, ptes_columns
+
+    if ssp:
+        if controller or plant:
+            raise CoSimError("give either --ssp or --controller/--plant, not both")
+        sim, (t0, t1, h) = from_ssp(ssp, sets)
+    else:
+        if not (controller and plant):
+            raise CoSimError("give --controller F.fmu and --plant F.fmu (or --ssp FILE.ssp)")
+        sim = controller_plant(controller, plant, sets)
+        t0, t1, h = _experiment(controller)
+    t_end = t_end if t_end is not None else (t1 if t1 is not None else 100.0)
+    step = step if step is not None else (h if h is not None else 1e-4)
+    every = max(1, int(round(record_every / step))) if record_every else 1
+    res = sim.run(t_end, step, t_start=t0 or 0.0, every=every, progress=progress)
+    names = set(res.columns)
+    ctrl = "ctrl" if any(n.startswith("ctrl.") for n in names) else None
+    return res, (ptes_columns(res) if ctrl else dict(res.columns))
+
+
+def plot_columns(path, t, cols: dict, title: str):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    panels = [k for k in ("theta_hat", "Gamma", "y") if k in cols] or list(cols)[:3]
+    fig, axes = plt.subplots(len(panels), 1, figsize=(8, 2.6 * len(panels)), sharex=True)
+    axes = np.atleast_1d(axes)
+    for ax, name in zip(axes, panels):
+        v = np.asarray(cols[name]).reshape(len(t), -1)
+        for j in range(v.shape[1]):
+            ax.plot(t, v[:, j], lw=1.0, label=name if v.shape[1] == 1 else f"{name}[{j + 1}]")
+        ax.set_ylabel(name)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    axes[-1].set_xlabel("time (s)")
+    axes[0].set_title(title)
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _write(res, cols, out, plot, title):
+    from systems.output import write_csv
+
+    if out:
+        write_csv(out, res.t, cols)
+    if plot:
+        plot_columns(plot, res.t, cols, title)
+
+
+def _summary(res, cols) -> str:
+    import numpy as np
+
+    steps, loop = res.timing.get("steps", 0), res.timing.get("loop", 0.0)
+    lines = [f"co-simulated {res.t[0]:g}..{res.t[-1]:g} s: {steps} communication steps, "
+             f"{loop:.1f} s ({1e6 * loop / max(steps, 1):.1f} us/step), {res.t.size} rows"]
+    for name, v in cols.items():
+        lines.append(f"  {name}(end) = {np.array2string(np.asarray(v[-1]), precision=6)}")
+    return "\n".join(lines)
+
+
+def cmd_cosim(args) -> int:
+    from .master import CoSimError
+
+    try:
+        res, cols = run_cosim(args.controller, args.plant, args.ssp, args.t_end, args.step,
+                              args.record_every, _parse_sets(args.set), _progress_wanted(args.quiet))
+        _write(res, cols, args.out, args.plot, "co-simulation " + (Path(args.ssp).name if args.ssp else
+                                                                    f"{Path(args.controller).name} + "
+                                                                    f"{Path(args.plant).name}"))
+    except CoSimError as e:
+        print(f"ptes: error: {e}", file=sys.stderr)
+        return 2
+    if not args.quiet and args.out != "-":
+        print(_summary(res, cols))
+    return 0
+
+
+def cmd_demo(args) -> int:
+    from .build import build_all
+    from .master import CoSimError
+
+    out = Path(args.out)
+    fmu_dir = out / "fmu"
+    log = (lambda m: None) if args.quiet else print
+    t0 = time.perf_counter()
+    build_all(fmu_dir, dim=2, log=log)
+    try:
+        res, cols = run_cosim(fmu_dir / "PTESController.fmu", fmu_dir / "DelayedQuadraticMap.fmu",
+                              t_end=args.t_end, step=args.step, progress=_progress_wanted(args.quiet))
+    except CoSimError as e:
+        print(f"ptes: error: {e}", file=sys.stderr)
+        return 2
+    csv, png = out / "cosim_scalar.csv", out / "cosim_scalar.png"
+    _write(res, cols, csv, png, "KHV PT-ES, scalar paper example, co-simulated FMUs")
+    if not args.quiet:
+        print(_summary(res, cols))
+        print(f"wrote {csv}\nwrote {png}\n({time.perf_counter() - t0:.0f} s in all)")
+    return 0
+
+
+def register(sub) -> None:
+    """Add the FMU subcommands to the `ptes` subparsers."""
+    fmu = sub.add_parser("fmu", help="build the FMI 2.0 co-simulation FMUs")
+    fsub = fmu.add_subparsers(dest="fmu_command", metavar="FMU_COMMAND", required=True)
+    b = fsub.add_parser("build", help="build the FMUs and KHVClosedLoop.ssp",
+                        description="Build PTESController, PTESController_n<N>, DelayedQuadraticMap, "
+                                    "DelayedQuadraticMap_n<N>, ExpNewtonController and KHVClosedLoop.ssp.")
+    b.add_argument("--out", default="dist/fmu", metavar="DIR", help="output folder (default dist/fmu)")
+    b.add_argument("--dim", type=int, default=2, metavar="N", help="size of the multivariable FMUs (default 2)")
+    b.add_argument("--with-ref", action="store_true",
+                   help="also write FMI Cross-Check reference results next to each FMU")
+    b.add_argument("--jobs", type=int, default=2, metavar="J", help="parallel builds (default 2)")
+    b.add_argument("--quiet", action="store_true")
+    b.set_defaults(func=cmd_fmu_build)
+
+    c = sub.add_parser("cosim", help="co-simulate a controller FMU and a plant FMU (or an SSP)",
+                       description="Fixed-step Jacobi co-simulation over fmpy (see fmu_build/master.py).")
+    c.add_argument("--controller", metavar="F.fmu", help="controller FMU (input y, output theta)")
+    c.add_argument("--plant", metavar="F.fmu", help="plant FMU (input theta, output y)")
+    c.add_argument("--ssp", metavar="FILE.ssp", help="an SSP 1.0 archive instead of the two FMUs")
+    c.add_argument("--t-end", type=float, default=None, metavar="S",
+                   help="final time (default: the SSP's or the controller's default experiment)")
+    c.add_argument("--step", type=float, default=None, metavar="S",
+                   help="communication step (default: the default experiment's, 1e-4)")
+    c.add_argument("--record-every", type=float, default=0.01, metavar="S",
+                   help="time between CSV rows (s, rounded to a multiple of the step; default 0.01)")
+    c.add_argument("--set", action="append", default=[], metavar="INST.NAME=VALUE",
+                   help="set an FMU parameter, e.g. ctrl.input_mode=hold or plant.D=4")
+    c.add_argument("--out", default=None, metavar="FILE.csv", help="write the CSV ('-': stdout)")
+    c.add_argument("--plot", default=None, metavar="FILE.png", help="plot theta_hat, Gamma and y")
+    c.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    c.set_defaults(func=cmd_cosim)
+
+    d = sub.add_parser("demo", help="build the FMUs and co-simulate the scalar paper example",
+                       description="Builds the FMUs into DIR/fmu and co-simulates PTESController + "
+                                   "DelayedQuadraticMap over 0-100 s; writes DIR/cosim_scalar.csv/.png.")
+    d.add_argument("--out", default="out", metavar="DIR", help="output folder (default out)")
+    d.add_argument("--t-end", type=float, default=None, metavar="S", help="final time (default 100 s)")
+    d.add_argument("--step", type=float, default=None, metavar="S", help="communication step (default 1e-4 s)")
+    d.add_argument("--quiet", action="store_true")
+    d.set_defaults(func=cmd_demo)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="ptes")
+    register(ap.add_subparsers(dest="command", required=True))
+    args = ap.parse_args(argv)
+    return int(args.func(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

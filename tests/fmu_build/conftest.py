@@ -1,0 +1,91 @@
+"""Session fixtures: the FMUs are built once per test session (with Cross-Check references).
+
+Set PTES_TEST_FMU_DIR to keep the built FMUs between sessions (they are rebuilt
+whenever the bundled code changed).
+"""
+from __future__ import annotations
+
+import json
+import os
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fmu_build import hostfix
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))   # fmu_helpers (--import-mode=importlib)
+
+hostfix.install()       # pythonfmu 0.7.0 corrupts the heap at process exit otherwise
+
+
+def _current(d: Path) -> bool:
+    from fmu_build.build import bundle_hash, bundle_sources, source_root
+
+    f = d / "PTESController.fmu"
+    ref = d / "PTESController_ref.csv"
+    if not f.is_file() or not ref.is_file() or ref.stat().st_mtime < f.stat().st_mtime:
+        return False
+    with zipfile.ZipFile(f) as z:
+        names = [n for n in z.namelist() if n.endswith("/MANIFEST.json")]
+        manifest = json.loads(z.read(names[0]))
+    return manifest["hash"] == bundle_hash(bundle_sources(source_root()))
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(tmp_path_factory) -> Path:
+    from fmu_build.build import build_all
+
+    keep = os.environ.get("PTES_TEST_FMU_DIR")
+    d = Path(keep) if keep else tmp_path_factory.mktemp("fmu")
+    if not (keep and _current(d)):
+        build_all(d, dim=2, with_ref=True, log=lambda m: None)
+    return d
+
+
+SSP_STOP = 52.0
+
+
+@pytest.fixture(scope="session", autouse=True)
+def libcosim_background(fmu_dir, tmp_path_factory):
+    """Start the libcosim run of KHVClosedLoop.ssp at once; test_ssp collects it at the end."""
+    import subprocess
+
+    out = tmp_path_factory.mktemp("libcosim") / "run.npz"
+    proc = None
+    try:
+        import libcosimpy  # noqa: F401
+    except ImportError:
+        pass
+    else:
+        proc = subprocess.Popen([sys.executable, str(Path(__file__).with_name("libcosim_run.py")),
+                                 str(fmu_dir / "KHVClosedLoop.ssp"), str(SSP_STOP), str(out)],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    handle = {"proc": proc, "out": out}
+    yield handle
+    if proc is not None and proc.poll() is None:
+        proc.kill()
+        proc.wait()
+
+
+@pytest.fixture(scope="session")
+def native_scalar():
+    """The native scalar closed loop (dt = 1e-4 s), recorded every 0.01 s."""
+    from blocks import Simulator
+    from systems.khv_scalar import closed_loop
+    from systems.params import ScalarKHV
+
+    res = Simulator(closed_loop(ScalarKHV()), 1e-4).simulate(
+        100.0, record=["theta_hat", "z", "Gamma", "H_hat", "y", "theta"], every=100)
+    return res
+
+
+@pytest.fixture(scope="session")
+def scalar_cosim(fmu_dir):
+    """PTESController.fmu + DelayedQuadraticMap.fmu through the master: 0-100 s, step 1e-4 s."""
+    from fmu_build.master import controller_plant
+
+    sim = controller_plant(fmu_dir / "PTESController.fmu", fmu_dir / "DelayedQuadraticMap.fmu")
+    return sim.run(100.0, 1e-4, every=100)

@@ -1,0 +1,20 @@
+"""Fresh runs of each FMU against its Cross-Check reference (fmpy's signal validation)."""
+from __future__ import annotations
+
+import pytest
+from fmpy.util import read_csv, read_ref_opt_file
+
+from fmu_build.crosscheck import check_reference
+from fmu_build.models import model_names
+
+
+@pytest.mark.parametrize("model", model_names(2))
+def test_fresh_run_matches_the_reference(fmu_dir, model):
+    stem = fmu_dir / model
+    opts = read_ref_opt_file(f"{stem}_ref.opt")
+    assert (opts["StartTime"], opts["StopTime"], opts["StepSize"]) == (0.0, 10.0, 1e-3)
+    ref = read_csv(f"{stem}_ref.csv")
+    assert ref.size == 10001 and ref.dtype.names[0] == "time"
+    inputs = read_csv(f"{stem}_in.csv")
+    assert len(inputs.dtype.names) >= 2
+    assert check_reference(fmu_dir / f"{model}.fmu") == 0.0

@@ -1,0 +1,98 @@
+"""Each FMU runs its own bundled code, or refuses to run with a logged reason.
+
+A deliberately modified build (the quadratic map returns y + 1) is loaded in the same
+process as the normal build and as the host's own ``blocks``; each gives its own
+answer. A tampered FMU (a bundled file edited after the build) and a foreign module
+already imported under the bundle's name both make the instantiation fail.
+"""
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+import types
+import zipfile
+
+import pytest
+
+from fmu_build.build import build_fmu, source_root
+from fmu_build.master import CoSimError
+from fmu_helpers import Fmu
+
+Y0 = 5.0 - 0.4 * (-5.0 - 2.0) ** 2          # Q(theta_history) = -14.6
+
+
+def manifest(fmu):
+    with zipfile.ZipFile(fmu) as z:
+        name = [n for n in z.namelist() if n.endswith("/MANIFEST.json")][0]
+        return json.loads(z.read(name))
+
+
+@pytest.fixture(scope="module")
+def modified_plant(tmp_path_factory):
+    root = tmp_path_factory.mktemp("src")
+    for pkg in ("blocks", "systems", "fmu_build"):
+        shutil.copytree(source_root() / pkg, root / pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    f = root / "blocks" / "static_map.py"
+    src = f.read_text()
+    assert "    y[0] = p[0] + 0.5 * acc\n" in src
+    f.write_text(src.replace("    y[0] = p[0] + 0.5 * acc\n", "    y[0] = p[0] + 0.5 * acc + 1.0\n"))
+    return build_fmu("DelayedQuadraticMap", tmp_path_factory.mktemp("modified"), root=root)
+
+
+def test_modified_build_runs_its_own_code_next_to_the_normal_one(fmu_dir, modified_plant):
+    import blocks.static_map as host_map           # the host's own blocks, imported and unchanged
+
+    normal = fmu_dir / "DelayedQuadraticMap.fmu"
+    assert manifest(modified_plant)["package"] != manifest(normal)["package"]
+    a = Fmu(normal, "normal").init()
+    b = Fmu(modified_plant, "modified").init()
+    try:
+        assert a.get("y")[0] == pytest.approx(Y0)
+        assert b.get("y")[0] == pytest.approx(Y0 + 1.0)
+        for k in range(20):
+            for f in (a, b):
+                f.slave.doStep(k * 1e-4, 1e-4)
+        assert a.get("y")[0] == pytest.approx(Y0) and b.get("y")[0] == pytest.approx(Y0 + 1.0)
+        assert "+ 1.0" not in open(host_map.__file__).read()
+    finally:
+        a.close()
+        b.close()
+
+
+def test_tampered_bundle_fails_at_instantiation_with_the_reason(fmu_dir, tmp_path):
+    src = fmu_dir / "DelayedQuadraticMap.fmu"
+    pkg = manifest(src)["package"]
+    bad = tmp_path / "DelayedQuadraticMap.fmu"
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(bad, "w") as zout:
+        for item in zin.namelist():
+            data = zin.read(item)
+            if item == f"resources/{pkg}/blocks/static_map.py":
+                data = data.replace(b"0.5 * acc", b"0.5 * acc * 2.0")
+            zout.writestr(item, data)
+    with pytest.raises(CoSimError) as e:
+        Fmu(bad, "tampered")
+    assert "fmi2Instantiate failed" in str(e.value)
+    assert f"bundled file {pkg}/blocks/static_map.py differs from the one this FMU was built with" \
+        in str(e.value)
+
+
+def test_foreign_module_under_the_bundle_name_is_refused(fmu_dir, tmp_path):
+    fmu = fmu_dir / "ExpNewtonController.fmu"
+    pkg = manifest(fmu)["package"]
+    name = f"{pkg}.blocks.gain"
+    impostor = tmp_path / "gain.py"
+    impostor.write_text("# not the bundled code\n")
+    saved = sys.modules.get(name)
+    fake = types.ModuleType(name)
+    fake.__file__ = str(impostor)
+    sys.modules[name] = fake
+    try:
+        with pytest.raises(CoSimError) as e:
+            Fmu(fmu, "shadowed")
+        assert f"module {name} is already imported in this process from {impostor}" in str(e.value)
+    finally:
+        if saved is None:
+            sys.modules.pop(name, None)
+        else:
+            sys.modules[name] = saved

@@ -1,0 +1,68 @@
+"""KHVClosedLoop.ssp: its content, and the loop run by fmpy's simulate_ssp and by libcosim.
+
+Both runs use the SSP's default experiment (start 0 s, communication step 1e-4 s
+from the osp:FixedStepAlgorithm annotation) but stop at 52 s instead of 100 s:
+the checks need [25, 37] s (Gamma) and [50, 52] s (theta_hat), and these two
+masters cost about 0.1 ms a step (fmpy's Python loop; libcosim's worker thread
+handing every FMI call to the Python FMUs), so the full 100 s would add
+about three minutes to the suite. test_cosim runs the full 0-100 s.
+"""
+from __future__ import annotations
+
+import zipfile
+
+import numpy as np
+import pytest
+
+from fmu_build.ssp import NS, read_ssp
+from fmu_helpers import same_times
+
+STOP = 52.0
+
+
+def test_ssp_is_a_plain_ssp10_archive_with_a_default_experiment(fmu_dir):
+    path = fmu_dir / "KHVClosedLoop.ssp"
+    with zipfile.ZipFile(path) as z:
+        assert {"SystemStructure.ssd", "resources/PTESController.fmu",
+                "resources/DelayedQuadraticMap.fmu"} <= set(z.namelist())
+    from fmpy.ssp.ssd import read_ssd
+
+    ssd = read_ssd(str(path))                     # validates against the SSP 1.0 schema
+    assert [c.name for c in ssd.system.elements] == ["ctrl", "plant"]
+    system = read_ssp(path)
+    assert system["experiment"] == (0.0, 100.0, 1e-4)
+    assert sorted(system["connections"]) == [("ctrl.theta", "plant.theta"), ("plant.y", "ctrl.y")]
+    assert "osp" in NS
+
+
+def check_converges(t, theta_hat, Gamma, native):
+    assert np.abs(theta_hat[t >= 50.0] - 2.0).max() < 1e-3
+    assert np.abs(Gamma[(t >= 25.0) & (t <= 37.0)] + 1.25).max() < 1e-3
+    idx = same_times(t, native.t)
+    assert np.abs(theta_hat - native["theta_hat"][idx]).max() < 1e-3
+    assert np.abs(Gamma - native["Gamma"][idx]).max() < 1e-3
+
+
+def test_fmpy_simulate_ssp_jacobi(fmu_dir, native_scalar):
+    from fmpy.ssp.simulation import simulate_ssp
+
+    t0, _, h = read_ssp(fmu_dir / "KHVClosedLoop.ssp")["experiment"]
+    res = simulate_ssp(str(fmu_dir / "KHVClosedLoop.ssp"), start_time=t0, stop_time=STOP, step_size=h)
+    # fmpy records one row per step, after it (row k: the outputs at t_k + h, stamped t_k, its
+    # clock accumulated); take every 0.01 s by row index
+    every = int(round(0.01 / h))
+    rows = np.arange(every - 1, res.size, every)
+    t = (rows + 1) * h
+    assert np.allclose(res["time"][rows] + h, t, atol=1e-6)
+    check_converges(t, res["ctrl.theta_hat"][rows], res["ctrl.Gamma"][rows], native_scalar)
+
+
+def test_libcosim_from_ssp_file(libcosim_background, native_scalar):
+    """libcosim's fixed-step master (run in a child process started by conftest)."""
+    proc = libcosim_background["proc"]
+    if proc is None:
+        pytest.skip("libcosimpy is not installed")
+    log, _ = proc.communicate(timeout=900)
+    assert proc.returncode == 0, log
+    run = np.load(libcosim_background["out"])
+    check_converges(run["t"], run["theta_hat"], run["Gamma"], native_scalar)
