@@ -36,7 +36,8 @@ def _fingerprint(fn) -> tuple[bytes, bool]:
     never share a cache entry.
     """
     try:
-        parts, ok = [inspect.getsource(fn).encode()], True
+        # the whole module: a changed helper or constant next to the function counts too
+        parts, ok = [inspect.getsource(fn).encode(), inspect.getsource(inspect.getmodule(fn)).encode()], True
     except (OSError, TypeError):
         code = getattr(fn, "__code__", None)
         parts, ok = [marshal.dumps(code) if code else repr(fn).encode()], False
