@@ -217,6 +217,7 @@ class PTESSlave(Fmi2Slave):
 
     def _drop_sim(self):
         self._sim = self._built = self._hist = self._port = self._sim_params = None
+        self._guard = None
         self._src = [-1] * len(self._vals)     # per vr: index of an output in the state array
         self._F = np.zeros(1)
         self._item = self._F.item
@@ -357,6 +358,7 @@ class PTESSlave(Fmi2Slave):
         """Validate the parameters and build the simulator (raises ValueError naming one)."""
         from blocks.engine.input_hold import CoSimPort
         from blocks.engine.simulator import Simulator
+        from systems.guards import GuardMonitor
 
         built = self.spec.build(models.collect(self.spec, params))
         sim = Simulator(built.diagram, built.dt, t0=self._t_start)
@@ -373,6 +375,8 @@ class PTESSlave(Fmi2Slave):
                 k += 1
         self._sim, self._built, self._sim_params = sim, built, dict(params)
         self._port, self._hist = port, port.history
+        monitor = GuardMonitor(sim)
+        self._guard = monitor if monitor.watches else None   # controllers with a Gamma filter
         self._src, self._F, self._item = src, sim.F, sim.F.item
         self._ft = bool(built.feedthrough)
         self._update_ready()
@@ -407,6 +411,9 @@ class PTESSlave(Fmi2Slave):
             try:
                 if self._port.step(current_time, step_size, self._u):
                     self._dirty = self._ft
+                    if self._guard is not None:
+                        for msg in self._guard.poll(check_finite=False):
+                            self.log(msg, Fmi2Status.warning)
                     return True
             except Exception as e:
                 self._failed = f"{type(e).__name__}: {e}"
@@ -466,6 +473,8 @@ class PTESSlave(Fmi2Slave):
                     self._build(dict(state["sim_params"]))
                 self._sim.set_state((state["F"], state["I"]))
                 self._hist.set_state(state["hist"])
+                if self._guard is not None:
+                    self._guard.reset()
                 self._dirty = bool(state["dirty"])
             else:
                 self._drop_sim()

@@ -110,7 +110,13 @@ class GuardMonitor:
         self._seen = {path: float(self.sim.F[off]) for path, off, _ in self._idx}
         self._diverged = not np.all(np.isfinite(self.sim.F[self._xs]))
 
-    def poll(self) -> list[str]:
+    @property
+    def watches(self) -> bool:
+        """Whether the diagram has a guarded filter to watch."""
+        return bool(self._idx)
+
+    def poll(self, check_finite: bool = True) -> list[str]:
+        """New clamp events (and, with check_finite, a first non-finite state)."""
         F = self.sim.F
         msgs = []
         for path, off, gmax in self._idx:
@@ -119,7 +125,7 @@ class GuardMonitor:
                 if c > self._seen[path]:
                     msgs.append(ClampReport(path, int(c), gmax).message(self.sim.t))
                 self._seen[path] = c
-        if not self._diverged and not np.all(np.isfinite(F[self._xs])):
+        if check_finite and not self._diverged and not np.all(np.isfinite(F[self._xs])):
             self._diverged = True
             msgs.append(f"the state of {', '.join(nonfinite_blocks(self.sim))} is not finite at "
                         f"t = {self.sim.t:.6g} s: the run diverged (NaN/inf)")

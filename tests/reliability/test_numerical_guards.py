@@ -171,10 +171,6 @@ def test_poor_start_in_closed_loop_is_reported():
         warn_guards(sim)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "fmu_build/slave.py does not surface the Gamma clamp events yet: after sim.advance in "
-    "do_step it should poll systems.guards.GuardMonitor and log each message with "
-    "Fmi2Status.warning"))
 def test_fmu_logs_gamma_clamp(fmu_libs):
     """The poor start through the FMUs: the controller must log a warning naming the bound."""
     from fmi_harness import OK, WARNING
