@@ -7,6 +7,8 @@
 """
 from __future__ import annotations
 
+import math
+
 import argparse
 import sys
 import time
@@ -68,6 +70,10 @@ def run_cosim(controller=None, plant=None, ssp=None, t_end=None, step=None, reco
         t0, t1, h = _experiment(controller)
     t_end = t_end if t_end is not None else (t1 if t1 is not None else 100.0)
     step = step if step is not None else (h if h is not None else 1e-4)
+    if not (isinstance(step, (int, float)) and 0.0 < step < math.inf):
+        raise CoSimError(f"--step = {step!r} must be a finite number > 0")
+    if record_every is not None and not (0.0 < record_every < math.inf):
+        raise CoSimError(f"--record-every = {record_every!r} must be a finite number > 0")
     every = max(1, int(round(record_every / step))) if record_every else 1
     res = sim.run(t_end, step, t_start=t0 or 0.0, every=every, progress=progress)
     names = set(res.columns)

@@ -203,16 +203,12 @@ CASES = [
          ["simulate", "integrator", "--set", "T=0"]),
     # --- the co-simulation master (fmu_build.master) and `ptes cosim` (run as a process) -------
     Case("cosim_step_zero", ("step",), cli=CO + ["--step", "0"],
-         master={"kind": "run", "t_end": 1.0, "step": 0.0},
-         known={"cli": "ptes cosim --step 0: ZeroDivisionError traceback in fmu_build/cli.py "
-                       "run_cosim (record_every / step computed before the step is validated)"}),
+         master={"kind": "run", "t_end": 1.0, "step": 0.0}),
     Case("cosim_step_negative", ("step",), cli=CO + ["--step=-1e-3"],
          master={"kind": "run", "t_end": 1.0, "step": -1e-3}),
     Case("cosim_t_end_before_start", ("t_end",), cli=CO[:-2] + ["--t-end=-1"],
          master={"kind": "run", "t_end": -1.0, "step": 1e-3}),
-    Case("cosim_record_every_zero", ("record",), cli=CO + ["--record-every", "0"],
-         known={"cli": "ptes cosim --record-every 0 is accepted (exit 0, every step recorded); "
-                       "ptes simulate rejects record_every = 0"}),
+    Case("cosim_record_every_zero", ("record",), cli=CO + ["--record-every", "0"]),
     Case("cosim_unknown_parameter", ("nope",), cli=CO + ["--set", "ctrl.nope=1"],
          master={"kind": "run", "t_end": 0.01, "step": 1e-3, "parameters": {"ctrl.nope": 1.0}}),
     Case("cosim_invalid_parameter", ("T_star",), cli=CO + ["--set", "ctrl.T_star=1"],
