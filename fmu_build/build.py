@@ -177,7 +177,7 @@ FmuBuilder.build_FMU(sys.argv[1], dest=sys.argv[2], project_files=[sys.argv[3]],
 
 def build_fmu(model: str, out_dir, root=None) -> Path:
     """Build ``out_dir/<model>.fmu``; returns its path."""
-    out_dir = Path(out_dir)
+    out_dir = Path(out_dir).resolve()     # the builder runs in a temporary folder
     out_dir.mkdir(parents=True, exist_ok=True)
     dest = out_dir / f"{model}.fmu"
     with tempfile.TemporaryDirectory(prefix=f"ptes_fmu_{model}_") as tmp:

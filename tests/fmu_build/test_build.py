@@ -107,3 +107,12 @@ def test_plants_and_multivariable_names(fmu_dir):
     ex = _vars(read_model_description(str(fmu_dir / "ExpNewtonController.fmu")))
     assert {"c", "K", "w_r", "y", "theta", "Gamma"} <= set(ex)
     assert float(ex["w_r"].start) == 0.02
+
+
+def test_build_into_a_relative_folder(tmp_path, monkeypatch):
+    """`ptes demo --out out` passes a relative folder; the builder runs elsewhere."""
+    from fmu_build.build import build_fmu
+
+    monkeypatch.chdir(tmp_path)
+    path = build_fmu("DelayedQuadraticMap", "rel_out")
+    assert path.is_file() and path == (tmp_path / "rel_out" / "DelayedQuadraticMap.fmu")
