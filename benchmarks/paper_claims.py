@@ -1,4 +1,4 @@
-"""Claimed versus measured values of the paper's examples (docs/README_systems.md).
+"""Claimed versus measured values of the paper's examples (README.md, "Reproducing the paper").
 
     python benchmarks/paper_claims.py [--dt 1e-4]
 

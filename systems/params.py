@@ -24,7 +24,7 @@ from blocks.oscillator import check_on_circle
 
 from .design import SettleTimes, alt_settle_factor, choose_T, delta_phase, settle_times
 
-#: minimum RK4 steps per dither period 2 pi / omega (dt check); see docs/README_systems.md
+#: minimum RK4 steps per dither period 2 pi / omega (dt check); see README.md, "Validation"
 MIN_STEPS_PER_DITHER_PERIOD = 20
 #: 2 pi / omega <= TIME_SCALE_RATIO * (D if D > 0 else T)
 TIME_SCALE_RATIO = 0.1
