@@ -89,7 +89,7 @@ def test_fuzz_call_sequences(fmu_unzipped, fmu_libs, worker_env, tmp_path):
     "handle_py_exception -> cleanPyObject() Py_XDECREFs the slave instance, its class and its "
     "log queue without clearing the pointers, and fmi2FreeInstance decrefs them again: a "
     "double free that crashes the process after a few such instances. Fix in fmu_build/slave.py "
-    "(see README.md, "Reliability")"))
+    "(see the README section 'Reliability')"))
 def test_fatal_then_free(fmu_unzipped, worker_env):
     """20 instances that each end in fmi2Fatal (invalid T_star) and are freed, then a normal one."""
     path, unzip = fmu_unzipped["PTESController"]
