@@ -409,30 +409,28 @@ class CoSimulation:
             raise CoSimError(f"{f.name}: {what} failed with status {STATUS[status] if status < 6 else status}"
                              f"{f._messages()}")
 
+        def pull(f, ovr, obuf, no):
+            if no:
+                s = f.f_get(f.c, ovr, no, obuf)
+                if s > 1:
+                    fail(f, "fmi2GetReal", s)
+
+        def push(f, ivr, ibuf, ni, links):
+            if ni:
+                for k, src, j in links:
+                    ibuf[k] = src[j]
+                s = f.f_set(f.c, ivr, ni, ibuf)
+                if s > 1:
+                    fail(f, "fmi2SetReal", s)
+
         def exchange():
             for f, ovr, obuf, no, ivr, ibuf, ni, links in free_seq:
-                if no:
-                    s = f.f_get(f.c, ovr, no, obuf)
-                    if s > 1:
-                        fail(f, "fmi2GetReal", s)
+                pull(f, ovr, obuf, no)
             for f, ovr, obuf, no, ivr, ibuf, ni, links in ft_seq:
-                if ni:
-                    for k, src, j in links:
-                        ibuf[k] = src[j]
-                    s = f.f_set(f.c, ivr, ni, ibuf)
-                    if s > 1:
-                        fail(f, "fmi2SetReal", s)
-                if no:
-                    s = f.f_get(f.c, ovr, no, obuf)
-                    if s > 1:
-                        fail(f, "fmi2GetReal", s)
+                push(f, ivr, ibuf, ni, links)
+                pull(f, ovr, obuf, no)
             for f, ovr, obuf, no, ivr, ibuf, ni, links in free_seq:
-                if ni:
-                    for k, src, j in links:
-                        ibuf[k] = src[j]
-                    s = f.f_set(f.c, ivr, ni, ibuf)
-                    if s > 1:
-                        fail(f, "fmi2SetReal", s)
+                push(f, ivr, ibuf, ni, links)
 
         def record(t):
             nonlocal row
