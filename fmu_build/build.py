@@ -5,7 +5,7 @@ the FMU and to the code (``ptes_<model>_<hash>``): ``blocks/``, ``systems/`` and
 the runtime part of ``fmu_build/`` (``slave.py``, ``models.py``), with every
 absolute ``blocks``/``systems``/``fmu_build`` import rewritten to that package.
 A MANIFEST.json with the sha256 of every bundled file lets the FMU refuse to run
-code it was not built with (``fmu_build.slave.check_bundle``).
+code it was not built with (``fmu_build.bundle_check.check_bundle``).
 
 pythonfmu imports the script while building, so every FMU is built in a child
 process: the caller's ``sys.modules`` never sees the staged copies.
@@ -30,7 +30,8 @@ from . import models
 BUNDLE_FORMAT = "1"
 TOP_PACKAGES = ("blocks", "systems", "fmu_build")
 #: the parts of fmu_build an FMU needs at run time
-RUNTIME_FILES = ("fmu_build/__init__.py", "fmu_build/slave.py", "fmu_build/models.py")
+RUNTIME_FILES = ("fmu_build/__init__.py", "fmu_build/slave.py", "fmu_build/models.py",
+                 "fmu_build/bundle_check.py", "fmu_build/state_codec.py")
 
 
 class BuildError(RuntimeError):

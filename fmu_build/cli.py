@@ -127,8 +127,12 @@ def _summary(res, cols) -> str:
 
 
 def cmd_cosim(args) -> int:
+    from systems.cli import check_output_path
+
     from .master import CoSimError
 
+    check_output_path("--out", args.out)
+    check_output_path("--plot", args.plot)
     try:
         res, cols = run_cosim(args.controller, args.plant, args.ssp, args.t_end, args.step,
                               args.record_every, _parse_sets(args.set), _progress_wanted(args.quiet))

@@ -13,8 +13,10 @@ validation) exits with status 2 and the message, without a traceback.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -77,6 +79,40 @@ class Progress:
         sys.stderr.flush()
 
 
+def check_output_path(option: str, path) -> None:
+    """Fail before any work when an output file could not be written (names the option)."""
+    if not path or str(path) == "-":
+        return
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise ValueError(f"{option} {path}: is a folder, not a file name")
+    if not folder.is_dir():
+        raise ValueError(f"{option} {path}: the folder {folder} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise ValueError(f"{option} {path}: the folder {folder} is not writable")
+
+
+def join_negative_values(argv: list) -> list:
+    """``--dt -1e-4`` -> ``--dt=-1e-4``: argparse would take -1e-4 for an option and report a
+    missing value instead of letting the validation name the bad number."""
+    out, i = [], 0
+    while i < len(argv):
+        a = argv[i]
+        if a.startswith("--") and "=" not in a and i + 1 < len(argv) and argv[i + 1].startswith("-"):
+            try:
+                float(argv[i + 1])
+            except ValueError:
+                pass
+            else:
+                out.append(f"{a}={argv[i + 1]}")
+                i += 2
+                continue
+        out.append(a)
+        i += 1
+    return out
+
+
 def progress_wanted(quiet: bool) -> bool:
     return not quiet and sys.stdout.isatty() and sys.stderr.isatty()
 
@@ -88,6 +124,8 @@ def cmd_simulate(args) -> int:
 
     sc = get(args.scenario)
     p = sc.make_params(**parse_sets(args.set))
+    check_output_path("--out", args.out)
+    check_output_path("--plot", args.plot)
     bar = Progress(f"ptes simulate {sc.name}") if progress_wanted(args.quiet) else None
     t0 = time.perf_counter()
     try:
@@ -187,7 +225,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     ap = build_parser()
-    args = ap.parse_args(argv)
+    args = ap.parse_args(join_negative_values(list(sys.argv[1:] if argv is None else argv)))
     func = getattr(args, "func", None)
     if func is None:
         ap.print_help()

@@ -115,6 +115,11 @@ class GuardMonitor:
         """Whether the diagram has a guarded filter to watch."""
         return bool(self._idx)
 
+    @property
+    def offsets(self) -> list:
+        """Where in F each watched clamp count lives: a cheap test for "poll has news"."""
+        return [off for _, off, _ in self._idx]
+
     def poll(self, check_finite: bool = True) -> list[str]:
         """New clamp events (and, with check_finite, a first non-finite state)."""
         F = self.sim.F

@@ -13,11 +13,12 @@ from __future__ import annotations
 
 from ..transport_delay import delay_commit, delay_read
 from ..diagram import EXT
+from .cosim_kernel import cosim_prepare
 from .layout import I_KG, I_NEXT, N_IHEAD, T_DT, T_FRAC, T_NOW, T_REF, T_ZERO, Layout
 from .runtime import eval_inputs, record_row
 
 METHODS = ("rk4", "heun", "euler")
-INLINED = ("_delay_read", "_delay_commit", "_eval_inputs", "_record_row")
+INLINED = ("_delay_read", "_delay_commit", "_eval_inputs", "_record_row", "_cosim_prepare")
 
 
 class _Views:
@@ -110,7 +111,7 @@ def generate(lay: Layout, method: str = "rk4"):
     if method not in METHODS:
         raise ValueError(f"method = {method!r} must be one of {METHODS}")
     funcs = {"_delay_read": delay_read, "_delay_commit": delay_commit,
-             "_eval_inputs": eval_inputs, "_record_row": record_row}
+             "_eval_inputs": eval_inputs, "_record_row": record_row, "_cosim_prepare": cosim_prepare}
     alias: dict = {}
 
     def name_of(fn):
@@ -215,6 +216,17 @@ def generate(lay: Layout, method: str = "rk4"):
         f"    F[{otf + T_NOW}] = t",
         f"    F[{otf + T_FRAC}] = frac",
         f"    I[{I_KG}] = kg",
+        "    return 0",
+    ]
+    src += [
+        "", "", "@_jit_cached", "def cosim_step(F, I, REC, C, t, h):",
+        '    """One co-simulation step [t, t + h]: the input sample in C (see cosim_kernel)."""',
+        f"    now = F[{otf + T_NOW}]",
+        f"    r = _cosim_prepare(F, C, t, h, now, F[{otf + T_FRAC}], {otf + T_REF})",
+        "    if r != 0:",
+        "        return r",
+        "    t_end = t + h",
+        "    kernel(F, I, REC, t_end if t_end > now else now)",
         "    return 0",
     ]
     return "\n".join(src) + "\n", funcs

@@ -21,7 +21,7 @@ from pathlib import Path
 
 _loaded: dict[str, types.ModuleType] = {}
 #: bump when the jit options or the kernel conventions change (part of the cache key)
-KERNEL_ABI = "5:inline-stages:nrt-off:numpy-errors"
+KERNEL_ABI = "6:inline-stages:nrt-off:numpy-errors:cosim-step"
 
 
 def cache_dir() -> Path:

@@ -45,7 +45,7 @@ def fmu_dir(tmp_path_factory) -> Path:
     return d
 
 
-SSP_STOP = 52.0
+SSP_STOP = 100.0                  # the SSP's default experiment
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -145,9 +145,14 @@ def test_wrong_start_time_and_late_parameter_changes_are_logged(fmu_dir):
             c.slave.doStep(5 * H, H)
         assert e.value.status == 2
         assert "the step starts at t = 0.0005 but the FMU is at t = 0.0001" in c.text()
-        c.set("a", 0.3)                                     # fixed after initialization
-        assert "parameter a is fixed after initialization" in c.text()
-        assert c.get("theta_hat")[0] == pytest.approx(-5.0 + 0.1 * H)
+        with pytest.raises(FMICallException) as e:
+            c.set("a", 0.3)                                 # fixed after initialization
+        assert e.value.status == 4                          # pythonfmu: a refusal is fmi2Fatal
+        c.f.fatal = True
+        assert "parameter a is fixed: it can be set only before fmi2ExitInitializationMode" in c.text()
+        # the refusal changed nothing (read after the fatal only to show it) and frees cleanly
+        assert c.get("a", "theta_hat") == [0.5, pytest.approx(-5.0 + 0.1 * H)]
+        c.slave.freeInstance()
     finally:
         c.close()
 
@@ -165,7 +170,7 @@ def test_python_errors_in_do_step_are_logged_and_discarded():
     def boom(*args):
         raise ZeroDivisionError("deliberate")
 
-    s._port.step = boom
+    s._cosim = boom
     assert s.do_step(H, H) is False
     msgs = [m.msg for m in s.log_queue]
     assert any("ZeroDivisionError: deliberate" in m for m in msgs)

@@ -1,11 +1,11 @@
 """KHVClosedLoop.ssp: its content, and the loop run by fmpy's simulate_ssp and by libcosim.
 
-Both runs use the SSP's default experiment (start 0 s, communication step 1e-4 s
-from the osp:FixedStepAlgorithm annotation) but stop at 52 s instead of 100 s:
-the checks need [25, 37] s (Gamma) and [50, 52] s (theta_hat), and these two
-masters cost about 0.1 ms a step (fmpy's Python loop; libcosim's worker thread
-handing every FMI call to the Python FMUs), so the full 100 s would add
-about three minutes to the suite. test_cosim runs the full 0-100 s.
+Both runs use the SSP's default experiment as it is: 0 to 100 s, communication
+step 1e-4 s (the osp:FixedStepAlgorithm annotation), and the checks of the
+master's run (test_cosim): |theta_hat - 2| < 1e-3 on [50, 100] s, |Gamma + 1.25|
+< 1e-3 on [25, 37] s, within 1e-3 of the native run. fmpy's Python loop costs
+about 0.1 ms a step here; libcosim runs in a child process started at the
+beginning of the session (conftest.py), next to the other tests.
 """
 from __future__ import annotations
 
@@ -17,7 +17,6 @@ import pytest
 from fmu_build.ssp import NS, read_ssp
 from fmu_helpers import same_times
 
-STOP = 52.0
 
 
 def test_ssp_is_a_plain_ssp10_archive_with_a_default_experiment(fmu_dir):
@@ -46,8 +45,8 @@ def check_converges(t, theta_hat, Gamma, native):
 def test_fmpy_simulate_ssp_jacobi(fmu_dir, native_scalar):
     from fmpy.ssp.simulation import simulate_ssp
 
-    t0, _, h = read_ssp(fmu_dir / "KHVClosedLoop.ssp")["experiment"]
-    res = simulate_ssp(str(fmu_dir / "KHVClosedLoop.ssp"), start_time=t0, stop_time=STOP, step_size=h)
+    t0, t1, h = read_ssp(fmu_dir / "KHVClosedLoop.ssp")["experiment"]
+    res = simulate_ssp(str(fmu_dir / "KHVClosedLoop.ssp"), start_time=t0, stop_time=t1, step_size=h)
     # fmpy records one row per step, after it (row k: the outputs at t_k + h, stamped t_k, its
     # clock accumulated); take every 0.01 s by row index
     every = int(round(0.01 / h))
@@ -65,4 +64,5 @@ def test_libcosim_from_ssp_file(libcosim_background, native_scalar):
     log, _ = proc.communicate(timeout=900)
     assert proc.returncode == 0, log
     run = np.load(libcosim_background["out"])
+    assert run["t"][-1] == pytest.approx(100.0)
     check_converges(run["t"], run["theta_hat"], run["Gamma"], native_scalar)

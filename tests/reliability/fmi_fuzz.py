@@ -16,17 +16,17 @@ documented behaviour predicts the allowed statuses:
   * an unknown or wrongly typed value reference, corrupt serialized state, a state of
     another model: fmi2Error/fmi2Fatal (never fmi2OK);
   * set_state restores the outputs bit for bit; reset restores the defaults.
+  * a corrupt serialized state may deserialize (fmi2DeSerializeFMUstate is called on
+    the class and cannot name an instance) but fmi2SetFMUstate must refuse it.
 Calls the standard forbids in the current state are made too; they must not crash or
-hang, their statuses are counted (``illegal``) and, where the FMU accepted one with
-a side effect, the model stops predicting for that instance.
-After fmi2Fatal nothing but fmi2FreeInstance is called. pythonfmu 0.7.0 drops the
-slave object's references twice after a fatal (see test_fmi_fuzz.test_fatal_then_free);
-``compensate`` (on by default) holds one reference per slave so that this one known
-defect does not end the fuzzing process.
+hang and must not return fmi2OK (counted in ``illegal``). The exception is
+fmi2SetFMUstate with a state the model lost track of (not a standard violation).
+After fmi2Fatal nothing but fmi2FreeInstance is called, and that must free cleanly
+(pythonfmu 0.7.0 drops the instance's references twice after a fatal; the slave
+gives them back, see fmu_build/slave.py).
 """
 from __future__ import annotations
 
-import ctypes
 import gc
 import math
 import random
@@ -66,43 +66,9 @@ STEPS = [1e-3, 1e-4, 3.7e-4, 2.5e-3, 1e-7, 1e-2, 0.0, -1e-3, NAN, INF]
 STARTS = ["now", "now", "now", "now", "ahead", "behind", "rounding"]
 CORRUPT = ["none", "none", "truncate", "garbage", "empty", "foreign"]
 
-REG: dict = {}        # instance name -> the pythonfmu slave object (one strong reference)
-
 #: deviations of the FMU found by this fuzzer and reported; counted instead of failing, so
 #: that the fuzzing goes on to find others. (label prefix, status) -> description
-KNOWN = {
-    ("fmi2getReal(unknown vr 4294967295)", OK):
-        "fmi2GetReal with value reference 0xFFFFFFFF returns fmi2OK and the value of the last "
-        "variable (pythonfmu passes the reference as a C int, -1, and the slave indexes a "
-        "Python list with it)",
-    ("fmi2setReal(wrong type)", OK):
-        "fmi2SetReal on the String parameter input_mode returns fmi2OK and stores the number "
-        "(the next exitInitializationMode then fails on input_mode = '1.0')",
-}
-
-
-def install_registry():
-    import pythonfmu.fmi2slave as pf
-
-    if getattr(pf.Fmi2Slave.__init__, "_ptes_registry", False):
-        return
-    orig = pf.Fmi2Slave.__init__
-
-    def init(self, **kw):
-        orig(self, **kw)
-        REG[kw["instance_name"]] = self
-    init._ptes_registry = True
-    pf.Fmi2Slave.__init__ = init
-
-
-def compensate_fatal(name):
-    """pythonfmu 0.7.0 decrefs (instance, class, log queue) in handle_py_exception and again
-    in the destructor; give them back the reference the destructor will take."""
-    obj = REG.get(name)
-    if obj is None:
-        return
-    for o in (obj, type(obj), obj.log_queue):
-        ctypes.pythonapi.Py_IncRef(ctypes.py_object(o))
+KNOWN: dict = {}
 
 
 class Ctx:
@@ -116,7 +82,6 @@ class Ctx:
     illegal = Counter()
     known = Counter()
     foreign_blob = b""
-    compensate = True
 
 
 CTX = Ctx()
@@ -175,8 +140,10 @@ class FMIMachine(RuleBasedStateMachine):
     def _tail(self):
         return " | ".join(self.inst.messages()[-3:])
 
-    def _call(self, label, fn, allowed=(OK,), legal=True, side_effect=True):
-        """Make one call unless the instance is gone; check its status against the model."""
+    def _call(self, label, fn, allowed=(OK,), legal=True, side_effect=True, strict=True):
+        """Make one call unless the instance is gone; check its status against the model.
+
+        An illegal call must not return fmi2OK (unless strict=False: the model cannot tell)."""
         if self.phase in ("fatal", "freed"):
             return None
         phase = self.phase
@@ -187,6 +154,8 @@ class FMIMachine(RuleBasedStateMachine):
         assert status in STATUS, f"{label}: status {status} is not an fmi2Status"
         if not legal:
             CTX.illegal[(label, phase, STATUS[status])] += 1
+            assert not (strict and status == OK), \
+                f"{label} is not allowed in phase {phase} but returned fmi2OK; log: {self._tail()}"
             if status == OK and side_effect:
                 self.defined = False
         elif self.defined and status not in allowed:
@@ -197,8 +166,6 @@ class FMIMachine(RuleBasedStateMachine):
             if side_effect or label.startswith("fmi2setReal"):
                 self.defined = False
         if status == FATAL:
-            if CTX.compensate:
-                compensate_fatal(self.name)
             self.phase = "fatal"
         elif status == ERROR and legal:
             self.phase = "error"
@@ -273,10 +240,6 @@ class FMIMachine(RuleBasedStateMachine):
                          legal=legal, side_effect=False)
         if st_ == OK and legal:
             self.params[key] = value
-        elif st_ == OK and self.defined:        # fixed after initialisation: ignored (logged)
-            got = self.inst.get_real([vr])
-            assert got[0] == OK and _same(got[1], [self.params[key]]), \
-                f"fixed parameter {key} changed after initialisation to {got[1]}"
 
     @rule(which=st.sampled_from(["zeta0", "xi0"]), pick=st.integers(0, 3))
     def set_circle(self, which, pick):
@@ -303,8 +266,6 @@ class FMIMachine(RuleBasedStateMachine):
         names = self.lib.names("input")
         name = names[which % len(names)]
         legal = self.phase in ("inst", "init", "step")
-        if self.phase == "term":
-            legal = True        # harmless: the FMU keeps the value, nothing steps any more
         if self._call("fmi2SetReal(input)", lambda: self.inst.set_real([self.lib.vr[name]], [INPUTS[pick]]),
                       legal=legal, side_effect=False) == OK and legal:
             self.inputs[name] = INPUTS[pick]
@@ -313,7 +274,7 @@ class FMIMachine(RuleBasedStateMachine):
     def set_output(self, which):
         outs = self.lib.names("output")
         vr = self.lib.vr[outs[which % len(outs)]]
-        # FMI 2.0 forbids setting an output; the FMU logs an error and ignores it
+        # FMI 2.0 forbids setting an output; the FMU logs an error and refuses it
         self._call("fmi2SetReal(output)", lambda: self.inst.set_real([vr], [1.0]), legal=False,
                    side_effect=False)
 
@@ -400,9 +361,12 @@ class FMIMachine(RuleBasedStateMachine):
         ptr, snap = s
         if not any(ptr is p for p in self.live_states):
             return
+        if snap.get("foreign"):
+            return self.set_foreign_state(s)
         # the FMU state includes where the instance is in its life (initialised or not)
         legal = snap["defined"] and self.phase not in ("error",)
-        st_ = self._call("fmi2SetFMUstate", lambda: self.inst.set_state(ptr), legal=legal)
+        st_ = self._call("fmi2SetFMUstate", lambda: self.inst.set_state(ptr), legal=legal,
+                         strict=False)
         if st_ == OK and legal and self.defined:
             self._restore(snap)
             if snap["outputs"] is not None:
@@ -433,12 +397,12 @@ class FMIMachine(RuleBasedStateMachine):
         data = {"none": data, "truncate": data[:-1], "garbage": b"\x00garbage" + data[8:],
                 "empty": b"", "foreign": CTX.foreign_blob}[how]
         out = self._call("fmi2DeSerializeFMUstate", lambda: self.inst.deserialize(data),
-                         allowed=(OK,) if how in ("none", "foreign") else (ERROR, FATAL),
+                         allowed=(OK,) if how in ("none", "foreign") else (OK, ERROR, FATAL),
                          side_effect=False)
         if out is None or out[0] != OK:
             return multiple()
         self.live_states.append(out[1])
-        if how == "foreign":       # a state of another model: setting it must fail
+        if how != "none":          # another model's state or corrupt bytes: setting it must fail
             return (out[1], dict(snap, foreign=True, phase="foreign", defined=False))
         return (out[1], snap)
 
@@ -447,8 +411,14 @@ class FMIMachine(RuleBasedStateMachine):
         ptr, snap = s
         if not snap.get("foreign") or not any(ptr is p for p in self.live_states):
             return
+        before = self._outputs() if self.phase in ("step", "term") and self.defined else None
         self._call("fmi2SetFMUstate(foreign)", lambda: self.inst.set_state(ptr), allowed=(ERROR, FATAL),
                    side_effect=False)
+        if before is not None:
+            # the refused state left the instance as it was (read through the C API after the
+            # fatal: a diagnostic only, allowed because the slave keeps the instance intact)
+            st_, vals = self.inst.get_real([self.lib.vr[n] for n in self.lib.names("output")])
+            assert st_ == OK and vals == before, "a refused fmi2SetFMUstate changed the outputs"
 
     @rule()
     def reset(self):
@@ -482,7 +452,6 @@ class FMIMachine(RuleBasedStateMachine):
             assert other.do_step(0.0, 1e-3) == OK, other.messages()
         finally:
             other.free()
-            REG.pop(self.name + "_b", None)
         CTX.calls["second instance"] += 1
         if before is not None:
             assert self._outputs() == before, "a second instance changed this instance's outputs"
@@ -494,7 +463,6 @@ class FMIMachine(RuleBasedStateMachine):
         self.live_states = []
         self.inst.free()
         CTX.calls["fmi2FreeInstance"] += 1
-        REG.pop(self.name, None)
         self.phase = "freed"
 
     def teardown(self):
@@ -506,14 +474,12 @@ class FMIMachine(RuleBasedStateMachine):
 
 def fuzz(spec: dict) -> dict:
     """spec: fmu, unzip, model, examples, steps, seed, foreign (a serialized state of another
-    model or ''), compensate."""
+    model or '')."""
     from fmu_build import models
 
-    install_registry()
     CTX.lib = FMULib(spec["fmu"], spec.get("unzip"))
     CTX.spec = models.get_spec(spec["model"])
     CTX.collect = models.collect
-    CTX.compensate = spec.get("compensate", True)
     if spec.get("foreign"):
         with open(spec["foreign"], "rb") as fh:
             CTX.foreign_blob = fh.read()

@@ -27,7 +27,7 @@ from typing import Callable
 import pytest
 
 from blocks import Constant, Diagram, Simulator, TransportDelay
-from blocks.engine.input_hold import InputHistory
+from blocks.engine.input_history import InputHistory
 from systems import cli, scenarios
 from systems.khv_scalar import khv_controller
 from systems.params import IntegratorDemo, ScalarExp, ScalarKHV
@@ -125,6 +125,11 @@ CASES = [
          ("param", C, {"dt": INF})),
     Case("dt_zero", ("dt",), lambda: _sim(0.0), S + ["--dt", "0"], ("param", C, {"dt": 0.0})),
     Case("dt_negative", ("dt",), lambda: _sim(-1e-4), S + ["--dt=-1e-4"], ("param", C, {"dt": -1e-4})),
+    Case("dt_negative_as_separate_word", ("dt = -0.0001",), None, S + ["--dt", "-1e-4"]),
+    Case("out_folder_missing", ("--out", "does not exist"), None,
+         S + ["--out", "/nonexistent-ptes-folder/run.csv"]),
+    Case("plot_folder_missing", ("--plot", "does not exist"), None,
+         S + ["--plot", "/nonexistent-ptes-folder/run.png"]),
     Case("dt_coarser_than_dither", ("dt", "dither"), lambda: ScalarKHV().check_dt(1e-3),
          S + ["--dt", "1e-3"], ("param", C, {"dt": 1e-3})),
     Case("delay_shorter_than_dt", ("dt", "delay"), _short_delay,
@@ -168,20 +173,13 @@ CASES = [
          ("step", C, 0.0, INF)),
     Case("step_not_at_expected_time", ("t =",), lambda: _advance_bad_step(t_offset=0.5), None,
          ("step", C, 0.5, 1e-3)),
-    Case("fixed_parameter_after_init", ("T_star",), None, None, ("fixed", C, "T_star", 45.0),
-         known={"fmu-status": "fmi2SetReal of a fixed parameter after initialisation returns "
-                              "fmi2OK (the value is ignored and an error is logged); FMI 2.0 "
-                              "expects fmi2Error"}),
+    Case("fixed_parameter_after_init", ("T_star",), None, None, ("fixed", C, "T_star", 45.0)),
     Case("unknown_parameter_name", ("nope",), lambda: scenarios.get("scalar").make_params(nope=1),
          S + ["--set", "nope=1"]),
     Case("unknown_signal_name", ("nope",), _unknown_signal),
-    Case("unknown_value_reference", ("9999",), None, None, ("vr", C, 9999),
-         known={"fmu-message": "an unknown value reference is reported as the Python error "
-                               "'list index out of range' (fmi2Fatal), not naming the reference"}),
-    Case("wrong_type_value_reference", ("input_mode",), None, None, ("vrtype", C, "input_mode"),
-         known={"fmu-message": "fmi2GetReal on the String variable input_mode is reported as "
-                               "'Variable with valueReference=12 is not of type Real' (fmi2Fatal), "
-                               "not naming the variable"}),
+    Case("unknown_value_reference", ("9999",), None, None, ("vr", C, 9999)),
+    Case("unknown_value_reference_minus_one", ("4294967295",), None, None, ("vr", C, 2 ** 32 - 1)),
+    Case("wrong_type_value_reference", ("input_mode",), None, None, ("vrtype", C, "input_mode")),
     Case("input_mode_unknown", ("input_mode",), lambda: InputHistory(1, "quintic"), None,
          ("param", C, {}, {"input_mode": "quintic"})),
     Case("set_without_equals", ("T_star", "NAME=VALUE"), None, S + ["--set", "T_star"]),
@@ -286,12 +284,6 @@ def _check_cli(case, capsys):
         assert n in text, f"ptes message {text!r} does not name {n!r}"
 
 
-FREE_AFTER_FATAL = ("fmi2FreeInstance after an fmi2Fatal crashed the process: pythonfmu 0.7.0's "
-                    "handle_py_exception calls cleanPyObject() (Py_XDECREF of the slave instance, its "
-                    "class and its log queue without clearing the pointers), and the destructor "
-                    "decrefs them again (see test_fmi_fuzz.test_fatal_then_free)")
-
-
 def _fmu_spec(case, fmus):
     kind, model = case.fmu[0], case.fmu[1]
     path, unzip = fmus[model]
@@ -351,9 +343,7 @@ def _check_fmu(case, fmus, env) -> list:
             assert case.known.get("fmu-message"), f"FMU log {text!r} does not name {n!r}"
             dev.append(case.known["fmu-message"])
             break
-    if rc != 0:
-        assert res["fatal"], f"the FMU worker crashed (rc {rc}) without any fmi2Fatal"
-        dev.append(FREE_AFTER_FATAL)
+    assert rc == 0, f"the FMU worker crashed (rc {rc}); fmi2FreeInstance after a refusal must be clean"
     return dev
 
 

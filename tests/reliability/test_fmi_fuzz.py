@@ -84,14 +84,11 @@ def test_fuzz_call_sequences(fmu_unzipped, fmu_libs, worker_env, tmp_path):
     assert total >= 1000
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "pythonfmu 0.7.0: after an fmi2Fatal (any Python exception in a callback) "
-    "handle_py_exception -> cleanPyObject() Py_XDECREFs the slave instance, its class and its "
-    "log queue without clearing the pointers, and fmi2FreeInstance decrefs them again: a "
-    "double free that crashes the process after a few such instances. Fix in fmu_build/slave.py "
-    "(see the README section 'Reliability')"))
 def test_fatal_then_free(fmu_unzipped, worker_env):
-    """20 instances that each end in fmi2Fatal (invalid T_star) and are freed, then a normal one."""
+    """20 instances that each end in fmi2Fatal (invalid T_star) and are freed, then a normal one.
+
+    pythonfmu 0.7.0 drops the instance's references once more than it owns on a fatal; without
+    the slave giving them back (fmu_build/slave.py, _hold_refs) this crashes after a few."""
     path, unzip = fmu_unzipped["PTESController"]
     spec = {"fmu": path, "unzip": unzip, "count": 20, "param": "T_star", "value": 1.0}
     proc = subprocess.run([sys.executable, str(WORKER), "fatals", json.dumps(spec)],
