@@ -82,6 +82,7 @@ class Ctx:
     illegal = Counter()
     known = Counter()
     foreign_blob = b""
+    skipped = 0
 
 
 CTX = Ctx()
@@ -140,11 +141,14 @@ class FMIMachine(RuleBasedStateMachine):
     def _tail(self):
         return " | ".join(self.inst.messages()[-3:])
 
-    def _call(self, label, fn, allowed=(OK,), legal=True, side_effect=True, strict=True):
+    def _call(self, label, fn, allowed=(OK,), legal=True, side_effect=True, strict=True, gate=0):
         """Make one call unless the instance is gone; check its status against the model.
 
         An illegal call must not return fmi2OK (unless strict=False: the model cannot tell)."""
         if self.phase in ("fatal", "freed"):
+            return None
+        if not legal and strict and gate:
+            CTX.skipped += 1       # a refusal ends the instance's life (fmi2Fatal): 1 in 4 made
             return None
         phase = self.phase
         out = fn()
@@ -202,34 +206,34 @@ class FMIMachine(RuleBasedStateMachine):
                 self.set_input(pick, self.lib.names("input").index(name))
             self.do_step("now", (1e-3, 2.5e-3, 1e-2, 3.7e-4)[pick])
 
-    @rule(start=st.sampled_from([0.0, 0.0, 1.0, -2.0]))
-    def setup_experiment(self, start):
+    @rule(start=st.sampled_from([0.0, 0.0, 1.0, -2.0]), gate=st.integers(0, 3))
+    def setup_experiment(self, start, gate=0):
         legal = self.phase == "inst"
         # outside 'inst' the FMU only records the start time for a later build: no effect now
-        st_ = self._call("fmi2SetupExperiment", lambda: self.inst.setup(start), legal=legal,
+        st_ = self._call("fmi2SetupExperiment", lambda: self.inst.setup(start), legal=legal, gate=gate,
                          side_effect=False)
         if st_ == OK and self.phase in ("inst", "init"):     # in 'init' the FMU still takes it
             self.t = start
 
-    @rule()
-    def enter_init(self):
+    @rule(gate=st.integers(0, 3))
+    def enter_init(self, gate=0):
         legal = self.phase == "inst"
-        if self._call("fmi2EnterInitializationMode", self.inst.enter_init, legal=legal,
+        if self._call("fmi2EnterInitializationMode", self.inst.enter_init, legal=legal, gate=gate,
                       side_effect=False) == OK and legal:
             self.phase = "init"
 
-    @rule()
-    def exit_init(self):
+    @rule(gate=st.integers(0, 3))
+    def exit_init(self, gate=0):
         legal = self.phase == "init"
         valid = self._params_valid() if legal else True
         st_ = self._call("fmi2ExitInitializationMode", self.inst.exit_init,
-                         allowed=(OK,) if valid else (ERROR, FATAL), legal=legal,
+                         allowed=(OK,) if valid else (ERROR, FATAL), legal=legal, gate=gate,
                          side_effect=self.phase not in ("step", "term"))
         if st_ == OK and legal and self.defined:
             self.phase = "step"
 
-    @rule(key=st.sampled_from(sorted(CHOICES)), pick=st.integers(0, 9))
-    def set_parameter(self, key, pick):
+    @rule(key=st.sampled_from(sorted(CHOICES)), pick=st.integers(0, 9), gate=st.integers(0, 3))
+    def set_parameter(self, key, pick, gate=0):
         names = [n for n in self.params if n == key]
         if not names:
             return
@@ -237,12 +241,12 @@ class FMIMachine(RuleBasedStateMachine):
         legal = self.phase in ("inst", "init")
         vr = self.lib.vr[key]
         st_ = self._call("fmi2SetReal(parameter)", lambda: self.inst.set_real([vr], [value]),
-                         legal=legal, side_effect=False)
+                         legal=legal, gate=gate, side_effect=False)
         if st_ == OK and legal:
             self.params[key] = value
 
-    @rule(which=st.sampled_from(["zeta0", "xi0"]), pick=st.integers(0, 3))
-    def set_circle(self, which, pick):
+    @rule(which=st.sampled_from(["zeta0", "xi0"]), pick=st.integers(0, 3), gate=st.integers(0, 3))
+    def set_circle(self, which, pick, gate=0):
         names = [f"{which}_1", f"{which}_2"]
         if names[0] not in self.params:
             return
@@ -250,36 +254,36 @@ class FMIMachine(RuleBasedStateMachine):
         legal = self.phase in ("inst", "init")
         vrs = [self.lib.vr[n] for n in names]
         if self._call("fmi2SetReal(parameter)", lambda: self.inst.set_real(vrs, list(value)),
-                      legal=legal, side_effect=False) == OK and legal:
+                      legal=legal, gate=gate, side_effect=False) == OK and legal:
             self.params.update(zip(names, value))
 
-    @rule(pick=st.integers(0, len(MODES) - 1))
-    def set_input_mode(self, pick):
+    @rule(pick=st.integers(0, len(MODES) - 1), gate=st.integers(0, 3))
+    def set_input_mode(self, pick, gate=0):
         legal = self.phase in ("inst", "init")
         vr = self.lib.vr["input_mode"]
         if self._call("fmi2SetString", lambda: self.inst.set_string([vr], [MODES[pick]]),
-                      legal=legal, side_effect=False) == OK and legal:
+                      legal=legal, gate=gate, side_effect=False) == OK and legal:
             self.params["input_mode"] = MODES[pick]
 
-    @rule(pick=st.integers(0, len(INPUTS) - 1), which=st.integers(0, 7))
-    def set_input(self, pick, which):
+    @rule(pick=st.integers(0, len(INPUTS) - 1), which=st.integers(0, 7), gate=st.integers(0, 3))
+    def set_input(self, pick, which, gate=0):
         names = self.lib.names("input")
         name = names[which % len(names)]
         legal = self.phase in ("inst", "init", "step")
         if self._call("fmi2SetReal(input)", lambda: self.inst.set_real([self.lib.vr[name]], [INPUTS[pick]]),
-                      legal=legal, side_effect=False) == OK and legal:
+                      legal=legal, gate=gate, side_effect=False) == OK and legal:
             self.inputs[name] = INPUTS[pick]
 
-    @rule(which=st.integers(0, 99))
-    def set_output(self, which):
+    @rule(which=st.integers(0, 99), gate=st.integers(0, 3))
+    def set_output(self, which, gate=0):
         outs = self.lib.names("output")
         vr = self.lib.vr[outs[which % len(outs)]]
         # FMI 2.0 forbids setting an output; the FMU logs an error and refuses it
-        self._call("fmi2SetReal(output)", lambda: self.inst.set_real([vr], [1.0]), legal=False,
+        self._call("fmi2SetReal(output)", lambda: self.inst.set_real([vr], [1.0]), legal=False, gate=gate,
                    side_effect=False)
 
-    @rule(which=st.integers(0, 99))
-    def get_reals(self, which):
+    @rule(which=st.integers(0, 99), gate=st.integers(0, 3))
+    def get_reals(self, which, gate=0):
         reals = self.lib.names(vtype="Real")
         names = [reals[which % len(reals)], reals[(which * 7 + 3) % len(reals)]]
         legal = self.phase in ("init", "step", "term", "error")
@@ -288,18 +292,18 @@ class FMIMachine(RuleBasedStateMachine):
         if self.phase == "init" and outs & set(names) and not self._params_valid():
             allowed = (ERROR, FATAL)     # outputs in initialisation mode need valid parameters
         out = self._call("fmi2GetReal", lambda: self.inst.get_real([self.lib.vr[n] for n in names]),
-                         allowed=allowed, legal=legal, side_effect=False)
+                         allowed=allowed, legal=legal, gate=gate, side_effect=False)
         if out is None or out[0] != OK or not self.defined:
             return
         for n, v in zip(names, out[1]):
             if n in self.params:
                 assert _same([v], [self.params[n]]), f"{n} reads {v}, set to {self.params[n]}"
 
-    @rule()
-    def get_string(self):
+    @rule(gate=st.integers(0, 3))
+    def get_string(self, gate=0):
         legal = self.phase in ("init", "step", "term", "error")
         out = self._call("fmi2GetString", lambda: self.inst.get_string([self.lib.vr["input_mode"]]),
-                         legal=legal, side_effect=False)
+                         legal=legal, gate=gate, side_effect=False)
         if out is not None and out[0] == OK and self.defined:
             assert out[1] == [self.params["input_mode"]]
 
@@ -426,10 +430,10 @@ class FMIMachine(RuleBasedStateMachine):
         if self._call("fmi2Reset", self.inst.reset, legal=legal) == OK:
             self._fresh()
 
-    @rule()
-    def terminate(self):
+    @rule(gate=st.integers(0, 3))
+    def terminate(self, gate=0):
         legal = self.phase == "step"
-        if self._call("fmi2Terminate", self.inst.terminate, legal=legal, side_effect=False) == OK \
+        if self._call("fmi2Terminate", self.inst.terminate, legal=legal, gate=gate, side_effect=False) == OK \
                 and legal:
             self.phase = "term"
 
@@ -499,4 +503,5 @@ def fuzz(spec: dict) -> dict:
             "seconds": time.perf_counter() - t0, "failure": failure,
             "statuses": {f"{k[0]} -> {k[1]}": v for k, v in sorted(CTX.statuses.items())},
             "illegal": {f"{k[0]} in {k[1]} -> {k[2]}": v for k, v in sorted(CTX.illegal.items())},
+            "illegal_skipped": CTX.skipped,
             "known": dict(CTX.known)}

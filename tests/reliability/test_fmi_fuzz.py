@@ -78,7 +78,9 @@ def test_fuzz_call_sequences(fmu_unzipped, fmu_libs, worker_env, tmp_path):
     (tmp_path / "fuzz_summary.json").write_text(json.dumps(SUMMARY, indent=1))
     total = sum(r["sequences"] for r in results.values())
     print(f"\nFMI fuzzing: {total} sequences, {sum(r['calls'] for r in results.values())} calls, "
-          f"{sum(r['good_steps'] for r in results.values())} accepted doSteps, {wall:.1f} s wall; "
+          f"{sum(r['good_steps'] for r in results.values())} accepted doSteps, "
+          f"{sum(sum(r['illegal'].values()) for r in results.values())} forbidden calls made (none "
+          f"answered fmi2OK but fmi2SetFMUstate of a lost state), {wall:.1f} s wall; "
           f"known deviations: {[r['known'] for r in results.values()]}")
     assert not problems, "\n\n".join(problems)
     assert total >= 1000
