@@ -30,7 +30,8 @@ from . import models
 BUNDLE_FORMAT = "1"
 TOP_PACKAGES = ("blocks", "systems", "fmu_build")
 #: the parts of fmu_build an FMU needs at run time
-RUNTIME_FILES = ("fmu_build/__init__.py", "fmu_build/slave.py", "fmu_build/models.py",
+RUNTIME_FILES = ("fmu_build/__init__.py", "fmu_build/slave.py", "fmu_build/slave_state.py",
+                 "fmu_build/fmi_guard.py", "fmu_build/description.py", "fmu_build/models.py",
                  "fmu_build/bundle_check.py", "fmu_build/state_codec.py")
 
 

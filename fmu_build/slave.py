@@ -15,7 +15,7 @@ them again). So:
     state, an unknown value reference, a variable of another type, setting an
     output, a fixed parameter after initialisation, invalid parameters at
     exitInitializationMode) logs an error naming what was wrong and raises:
-    fmi2Fatal, with the references given back first (``_hold_refs``), so the
+    fmi2Fatal, with the references given back first (``fmi_guard``), so the
     instance stays intact and fmi2FreeInstance frees it cleanly;
   * doStep never raises: a non-finite input, a wrong start time, a bad step or
     doStep outside stepping mode is logged and gives fmi2Discard with nothing
@@ -26,10 +26,8 @@ them again). So:
 """
 from __future__ import annotations
 
-import ctypes
 import math
 import traceback
-from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
 from pythonfmu.default_experiment import DefaultExperiment
@@ -37,42 +35,16 @@ from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from . import models
 from .bundle_check import check_bundle, use_bundle_cache
-from .state_codec import state_from_bytes, state_to_bytes
+from .description import complete_description
+from .fmi_guard import FMUCallRefused, fmi_callback, hold_refs, vr_text
+from .slave_state import SlaveState
 
 #: the package this module was imported under ("ptes_<model>_<hash>" inside an FMU)
 PACKAGE = __name__.rsplit(".", 2)[0] if __name__.count(".") >= 2 else None
-UNITS = {"s": {"s": 1}, "rad/s": {"rad": 1, "s": -1}, "1/s": {"s": -1}, "1": {}}
-PHASES = ("instantiated", "initialization", "stepping", "terminated")
 _C_U = 8                                   # blocks.engine.cosim_kernel.C_U (checked in _build)
 
 
-class FMUCallRefused(RuntimeError):
-    """A call this FMU refuses; the message is logged before it is raised."""
-
-
-def _hold_refs(slave) -> None:
-    """Give back the references pythonfmu 0.7.0 drops for an exception escaping a callback."""
-    for obj in (slave, type(slave), slave.log_queue):
-        ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
-
-
-def fmi_callback(fn):
-    """A method pythonfmu calls from C: an exception leaves it only with the references held."""
-    def call(self, *args, **kwargs):
-        try:
-            return fn(self, *args, **kwargs)
-        except BaseException:
-            _hold_refs(self)
-            raise
-    call.__name__, call.__qualname__, call.__doc__ = fn.__name__, fn.__qualname__, fn.__doc__
-    return call
-
-
-def _vr_text(vr) -> str:
-    return str(vr % 2 ** 32) if isinstance(vr, int) else repr(vr)
-
-
-class PTESSlave(Fmi2Slave):
+class PTESSlave(SlaveState, Fmi2Slave):
     """Base of the generated FMU classes; a subclass sets MODEL (and BUNDLE)."""
 
     MODEL: str = ""
@@ -155,7 +127,7 @@ class PTESSlave(Fmi2Slave):
     def _var(self, vr, vtype: str):
         """The variable of a value reference of this type, or a refusal naming it."""
         if not (isinstance(vr, int) and 0 <= vr < self._nvr):
-            self._refuse(f"unknown value reference {_vr_text(vr)} (this FMU has 0..{self._nvr - 1})")
+            self._refuse(f"unknown value reference {vr_text(vr)} (this FMU has 0..{self._nvr - 1})")
         var = self.vars[vr]
         is_string = isinstance(var, String)
         if is_string != (vtype == "String"):
@@ -208,7 +180,7 @@ class PTESSlave(Fmi2Slave):
                 out.append(item(i))
             return out
         except BaseException:
-            _hold_refs(self)
+            hold_refs(self)
             raise
 
     def _get_real_slow(self, vrs):
@@ -237,7 +209,7 @@ class PTESSlave(Fmi2Slave):
             for vr, x in zip(vrs, values):
                 self._set_one(vr, x)
         except BaseException:
-            _hold_refs(self)
+            hold_refs(self)
             raise
 
     @fmi_callback
@@ -255,7 +227,7 @@ class PTESSlave(Fmi2Slave):
     def _no_such_type(self, vtype: str, vrs):
         if vrs:
             self._refuse(f"this FMU has no {vtype} variables (value references "
-                         f"{', '.join(_vr_text(v) for v in vrs)} asked)")
+                         f"{', '.join(vr_text(v) for v in vrs)} asked)")
         return []
 
     @fmi_callback
@@ -281,33 +253,7 @@ class PTESSlave(Fmi2Slave):
             root = super().to_xml(model_options)
         finally:
             self._can_get = can_get
-        names = [v.name for v in self.vars.values()]
-        used = set()
-        for elem, v in zip(root.find("ModelVariables"), self.spec.variables):
-            if v.unit is not None and v.vtype == "Real":
-                elem.find("Real").set("unit", v.unit)
-                used.add(v.unit)
-        if used:
-            units = Element("UnitDefinitions")
-            for name in sorted(used):
-                u = SubElement(units, "Unit", name=name)
-                if UNITS[name]:
-                    SubElement(u, "BaseUnit", {k: str(e) for k, e in UNITS[name].items()})
-            root.insert(list(root).index(root.find("CoSimulation")) + 1, units)
-        structure = root.find("ModelStructure")
-        for child in list(structure):
-            structure.remove(child)
-        outputs = SubElement(structure, "Outputs")
-        plant = self.spec.role == "plant"
-        deps = " ".join(str(names.index(v.name) + 1) for v in self.spec.inputs) if plant else ""
-        for v in self.spec.outputs:
-            # a plant's output depends on its input when D = 0 (declared for every D, which is
-            # conservative); a controller's outputs are states or functions of time only
-            SubElement(outputs, "Unknown", index=str(names.index(v.name) + 1), dependencies=deps)
-        initial = SubElement(structure, "InitialUnknowns")
-        for v in self.spec.outputs:
-            SubElement(initial, "Unknown", index=str(names.index(v.name) + 1))
-        return root
+        return complete_description(root, self.spec, [v.name for v in self.vars.values()])
 
     # --- life cycle -------------------------------------------------------------------
     def _expect(self, call: str, *phases):
@@ -441,80 +387,3 @@ class PTESSlave(Fmi2Slave):
                    "(doStep must start at the last communication point)")
         self.log(f"doStep(t = {t!r}, h = {h!r}) rejected: {why}", Fmi2Status.error)
         return False
-
-    # --- FMU state ----------------------------------------------------------------------
-    @fmi_callback
-    def _get_fmu_state(self):
-        state = {"model": self.MODEL, "bundle": self.BUNDLE, "t_start": self._t_start,
-                 "params": self._param_values(), "u": list(self._u), "vals": list(self._vals),
-                 "phase": self._phase, "failed": self._failed,
-                 "bad": list(self._bad) if self._bad else None}
-        if self._sim is not None:
-            F, I = self._sim.get_state()
-            state.update(F=F, I=I, sim_params=self._sim_params, hist=self._port.history.get_state(),
-                         dirty=self._dirty)
-        return state
-
-    @fmi_callback
-    def _set_fmu_state(self, state):
-        backup = dict(self.__dict__)
-        snap = (self._sim.get_state(), self._port.history.get_state()) if self._sim is not None else None
-        try:
-            self._restore(state)
-        except Exception as e:
-            self.__dict__.clear()
-            self.__dict__.update(backup)
-            if snap is not None:
-                self._sim.set_state(snap[0])
-                self._port.history.set_state(snap[1])
-            if isinstance(e, FMUCallRefused):
-                raise
-            self._refuse(f"fmi2SetFMUstate: {type(e).__name__}: {e} (the instance is unchanged)")
-
-    def _restore(self, state):
-        if "invalid" in state:
-            self._refuse(f"fmi2SetFMUstate: the serialized state is invalid ({state['invalid']}); "
-                         "the instance is unchanged")
-        if state.get("model") != self.MODEL or state.get("bundle") != self.BUNDLE:
-            self._refuse(f"fmi2SetFMUstate: the state belongs to {state.get('model')!r} (build "
-                         f"{state.get('bundle')!r}), not to this {self.MODEL!r} (build "
-                         f"{self.BUNDLE!r}); the instance is unchanged")
-        vals = list(state["vals"])
-        if len(vals) != len(self._vals) or state["phase"] not in PHASES:
-            raise ValueError("the state does not fit this FMU's variables")
-        t_start = float(state["t_start"])
-        if "F" in state:
-            if self._sim is None or state["sim_params"] != self._sim_params or self._sim.t0 != t_start:
-                old = self._t_start
-                self._t_start = t_start
-                try:
-                    self._build(dict(state["sim_params"]))
-                finally:
-                    self._t_start = old
-            self._sim.set_state((state["F"], state["I"]))
-            self._port.history.set_state(state["hist"])
-            if self._guard is not None:
-                self._guard.reset()
-            self._watch_seen = [self._item(o) for o in self._watch]
-            self._dirty = bool(state["dirty"])
-        else:
-            self._drop_sim()
-        self._t_start = t_start
-        self._vals = vals
-        self._u = [float(x) for x in state["u"]]
-        self._bad = tuple(state["bad"]) if state["bad"] else None
-        self._failed = state["failed"]
-        self._set_phase(state["phase"])
-
-    @staticmethod
-    def _fmu_state_to_bytes(state) -> bytes:
-        return state_to_bytes(state)
-
-    @staticmethod
-    def _fmu_state_from_bytes(data) -> dict:
-        # called on the class, where a raised exception could not give back the instance's
-        # references: a corrupt state becomes a marker that fmi2SetFMUstate refuses, logged
-        try:
-            return state_from_bytes(data)
-        except Exception as e:
-            return {"invalid": f"{type(e).__name__}: {e}"}

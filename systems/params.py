@@ -143,9 +143,38 @@ class Rebuildable:
         return type(self)(**{**self._given, **changes})
 
 
+class PhaseStarts:
+    """The oscillator starts zeta0, xi0 of a KHV parameter set and what follows from them."""
+
+    @property
+    def delta_zeta(self) -> float:
+        return delta_phase(*self.zeta0)
+
+    @property
+    def delta_xi(self) -> float:
+        return delta_phase(*self.xi0)
+
+    @property
+    def settle(self) -> SettleTimes:
+        return settle_times(self.T_star, self.D, self.zeta0, self.xi0, T=self.T)
+
+
+def check_scalar_newton(p, finite_names) -> None:
+    """The checks every scalar Newton ES parameter set shares, in place: the named values
+    finite, D >= 0, 0 < a < 1, omega > 0, H_star != 0, and the Hessian start."""
+    for name in finite_names:
+        setattr(p, name, finite(name, getattr(p, name)))
+    p.D = nonnegative("D", p.D)
+    p.a = amplitude("a", p.a)
+    p.omega = positive("omega", p.omega)
+    if p.H_star == 0:
+        raise ValueError("H_star = 0.0 must be nonzero (the Newton scheme estimates 1/H_star)")
+    p.Gamma0, p.H_hat0 = scalar_start(p.Gamma0, p.H_hat0, -0.9)
+
+
 # --- scalar KHV ----------------------------------------------------------------
 @dataclass
-class ScalarKHV(Rebuildable):
+class ScalarKHV(PhaseStarts, Rebuildable):
     """Scalar KHV PT-ES with map delay D; defaults: the paper's scalar example.
 
     T is derived with choose_T from T_star, D and the oscillator phases unless given.
@@ -168,14 +197,7 @@ class ScalarKHV(Rebuildable):
 
     def __post_init__(self):
         self._capture()
-        for name in ("T_star", "theta0", "z0", "y_star", "theta_star", "H_star"):
-            setattr(self, name, finite(name, getattr(self, name)))
-        self.D = nonnegative("D", self.D)
-        self.a = amplitude("a", self.a)
-        self.omega = positive("omega", self.omega)
-        if self.H_star == 0:
-            raise ValueError("H_star = 0.0 must be nonzero (the Newton scheme estimates 1/H_star)")
-        self.Gamma0, self.H_hat0 = scalar_start(self.Gamma0, self.H_hat0, -0.9)
+        check_scalar_newton(self, ("T_star", "theta0", "z0", "y_star", "theta_star", "H_star"))
         self.zeta0 = circle("zeta0", self.zeta0)
         self.xi0 = circle("xi0", self.xi0)
         if self.T is None:
@@ -185,18 +207,6 @@ class ScalarKHV(Rebuildable):
             if self.T <= self.D:
                 raise ValueError(f"T = {self.T!r} must be > D = {self.D!r}")
         check_time_scales(self.omega, self.D, self.T)
-
-    @property
-    def delta_zeta(self) -> float:
-        return delta_phase(*self.zeta0)
-
-    @property
-    def delta_xi(self) -> float:
-        return delta_phase(*self.xi0)
-
-    @property
-    def settle(self) -> SettleTimes:
-        return settle_times(self.T_star, self.D, self.zeta0, self.xi0, T=self.T)
 
     def check_dt(self, dt, dither: bool = True):
         """dither=False: for the averaged system, which has no dither to resolve."""
@@ -224,19 +234,12 @@ class ScalarExp(Rebuildable):
 
     def __post_init__(self):
         self._capture()
-        for name in ("theta0", "z0", "y_star", "theta_star", "H_star"):
-            setattr(self, name, finite(name, getattr(self, name)))
-        self.D = nonnegative("D", self.D)
-        self.a = amplitude("a", self.a)
-        self.omega = positive("omega", self.omega)
+        check_scalar_newton(self, ("theta0", "z0", "y_star", "theta_star", "H_star"))
         self.c = positive("c", self.c)
         self.K = positive("K", self.K)
         if not self.K < self.c:
             raise ValueError(f"K = {self.K!r} must be < c = {self.c!r} (the baseline needs c > K > 0)")
         self.w_r = positive("w_r", self.w_r)
-        if self.H_star == 0:
-            raise ValueError("H_star = 0.0 must be nonzero (the Newton scheme estimates 1/H_star)")
-        self.Gamma0, self.H_hat0 = scalar_start(self.Gamma0, self.H_hat0, -0.9)
         if self.D > 0:
             check_time_scales(self.omega, self.D, math.inf)
 
@@ -270,14 +273,7 @@ class AltKHV(Rebuildable):
 
     def __post_init__(self):
         self._capture()
-        for name in ("theta0", "y_star", "theta_star", "H_star"):
-            setattr(self, name, finite(name, getattr(self, name)))
-        self.D = nonnegative("D", self.D)
-        self.a = amplitude("a", self.a)
-        self.omega = positive("omega", self.omega)
-        if self.H_star == 0:
-            raise ValueError("H_star = 0.0 must be nonzero (the Newton scheme estimates 1/H_star)")
-        self.Gamma0, self.H_hat0 = scalar_start(self.Gamma0, self.H_hat0, -0.9)
+        check_scalar_newton(self, ("theta0", "y_star", "theta_star", "H_star"))
         self.zeta0 = circle("zeta0", self.zeta0)
         self.xi0 = circle("xi0", self.xi0)
         m = alt_settle_factor(self.zeta0, self.xi0)

@@ -12,9 +12,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .design import SettleTimes, choose_T, delta_phase, dither_frequencies, settle_times
-from .params import (MAX_CONDITION, Rebuildable, check_dt, check_time_scales, circle, finite,
-                     positive)
+from .design import choose_T, dither_frequencies
+from .params import (MAX_CONDITION, PhaseStarts, Rebuildable, check_dt, check_time_scales, circle,
+                     finite, positive)
 
 
 def vector(name: str, v, n: int, broadcast: bool = False) -> np.ndarray:
@@ -104,7 +104,7 @@ _PAPER_GAMMA0 = -np.diag([0.01, 0.005])
 
 
 @dataclass
-class MultivarKHV(Rebuildable):
+class MultivarKHV(PhaseStarts, Rebuildable):
     """KHV PT multivariable ES with a delay-free map [eq:*_MULTIVAR].
 
     T = T*/(4 - delta_zeta + c) [eq:characteriation_T_for_D=0_MULTIVAR] unless given.
@@ -135,18 +135,6 @@ class MultivarKHV(Rebuildable):
         check_time_scales(float(self.frequencies.min()), 0.0, self.T)
 
     D = 0.0   # delay-free map (class constant, not a parameter)
-
-    @property
-    def delta_zeta(self) -> float:
-        return delta_phase(*self.zeta0)
-
-    @property
-    def delta_xi(self) -> float:
-        return delta_phase(*self.xi0)
-
-    @property
-    def settle(self) -> SettleTimes:
-        return settle_times(self.T_star, 0.0, self.zeta0, self.xi0, T=self.T)
 
     def check_dt(self, dt):
         return check_dt(dt, float(self.frequencies.max()), {"T": self.T})

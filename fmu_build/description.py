@@ -1,0 +1,39 @@
+"""What the model description needs beyond pythonfmu 0.7.0's: units, output dependencies,
+InitialUnknowns (without them ``fmpy validate`` fails)."""
+from __future__ import annotations
+
+from xml.etree.ElementTree import Element, SubElement
+
+UNITS = {"s": {"s": 1}, "rad/s": {"rad": 1, "s": -1}, "1/s": {"s": -1}, "1": {}}
+
+
+def complete_description(root, spec, names: list):
+    """Add to pythonfmu's modelDescription ``root`` for the model ``spec`` (variables ``names``
+    in value-reference order): UnitDefinitions and units, ModelStructure with output
+    dependencies and InitialUnknowns."""
+    used = set()
+    for elem, v in zip(root.find("ModelVariables"), spec.variables):
+        if v.unit is not None and v.vtype == "Real":
+            elem.find("Real").set("unit", v.unit)
+            used.add(v.unit)
+    if used:
+        units = Element("UnitDefinitions")
+        for name in sorted(used):
+            u = SubElement(units, "Unit", name=name)
+            if UNITS[name]:
+                SubElement(u, "BaseUnit", {k: str(e) for k, e in UNITS[name].items()})
+        root.insert(list(root).index(root.find("CoSimulation")) + 1, units)
+    structure = root.find("ModelStructure")
+    for child in list(structure):
+        structure.remove(child)
+    outputs = SubElement(structure, "Outputs")
+    plant = spec.role == "plant"
+    deps = " ".join(str(names.index(v.name) + 1) for v in spec.inputs) if plant else ""
+    for v in spec.outputs:
+        # a plant's output depends on its input when D = 0 (declared for every D, which is
+        # conservative); a controller's outputs are states or functions of time only
+        SubElement(outputs, "Unknown", index=str(names.index(v.name) + 1), dependencies=deps)
+    initial = SubElement(structure, "InitialUnknowns")
+    for v in spec.outputs:
+        SubElement(initial, "Unknown", index=str(names.index(v.name) + 1))
+    return root
