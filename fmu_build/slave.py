@@ -69,7 +69,6 @@ class PTESSlave(SlaveState, Fmi2Slave):
             self._register(v)
         self._nvr = len(self._vals)
         self._in_pos = {vr: i for i, vr in enumerate(self._in_vr)}
-        self._in0 = self._in_vr[0]
         self._u = [self._vals[vr] for vr in self._in_vr]
         self._width = len(self._in_vr)
         self._t_start = t0
@@ -120,7 +119,8 @@ class PTESSlave(SlaveState, Fmi2Slave):
         cls = String if v.vtype == "String" else Real
         # pythonfmu reads the getters for the start values of the model description
         var = cls(v.name, causality=caus, description=v.description or None,
-                  getter=lambda vr=vr: self._vals[vr], setter=lambda x, vr=vr: self._set_one(vr, x),
+                  getter=lambda vr=vr: self._vals[vr],
+                  setter=lambda x, vr=vr, vtype=v.vtype: self._set_one(vr, x, vtype),
                   **var_kw)
         self.register_variable(var, nested=False)
 
