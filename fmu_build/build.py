@@ -2,7 +2,7 @@
 
 Each FMU carries its own copy of the project code under a package name unique to
 the FMU and to the code (``ptes_<model>_<hash>``): ``blocks/``, ``systems/`` and
-the runtime part of ``fmu_build/`` (``slave.py``, ``models.py``), with every
+the runtime part of ``fmu_build/`` (``RUNTIME_FILES``), with every
 absolute ``blocks``/``systems``/``fmu_build`` import rewritten to that package.
 A MANIFEST.json with the sha256 of every bundled file lets the FMU refuse to run
 code it was not built with (``fmu_build.bundle_check.check_bundle``).
