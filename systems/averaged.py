@@ -17,7 +17,7 @@ theta_err, z_err, Gamma_err, H_err and norm = |(theta_err, z_err)| (Figure 6).
 """
 from __future__ import annotations
 
-from blocks import Constant, Diagram, Integrator, Oscillator, PulseGain, PulseGainRate, Sum, TransportDelay
+from blocks import Constant, Diagram, Integrator, Sum, TransportDelay
 from blocks.averaged_exp_gamma_filter import AveragedExpGammaFilter
 from blocks.averaged_exp_z_filter import AveragedExpZFilter
 from blocks.averaged_gamma_filter import AveragedGammaFilter
@@ -27,6 +27,7 @@ from blocks.reciprocal import Reciprocal
 from blocks.vector_norm import VectorNorm
 
 from .params import ScalarExp, ScalarKHV
+from .wiring import add_pulse_gains, connect_delayed
 
 __all__ = ["averaged_khv", "averaged_exp", "initial_errors"]
 
@@ -42,11 +43,7 @@ def averaged_khv(p: ScalarKHV) -> Diagram:
     e = initial_errors(p)
     T, D = p.T, p.D
     d = Diagram("averaged_khv")
-    d.add("osc_T", Oscillator(T, p.zeta0, name="zeta0"))
-    d.add("K_T", PulseGain(T))
-    d.add("L_T", PulseGainRate(T))
-    d.add("osc_2T", Oscillator(2 * T, p.xi0, name="xi0"))
-    d.add("K_2T", PulseGain(2 * T))
+    add_pulse_gains(d, T, p.zeta0, p.xi0)
     d.add("theta_err", Integrator(e["theta_err"]))
     d.add("z_filter", AveragedZFilter(e["z_err"], p.H_star))
     d.add("z_T", TransportDelay(T, history=e["z_err"]))
@@ -57,22 +54,13 @@ def averaged_khv(p: ScalarKHV) -> Diagram:
     d.add("no_excitation", Constant(0.0))        # the averaged Hessian error has no N y term
     d.add("norm", VectorNorm(2))
 
-    d.connect("osc_T.x1", "K_T.chi1")
-    d.connect("osc_T.x1", "L_T.chi1")
-    d.connect("osc_T.x2", "L_T.chi2")
-    d.connect("osc_2T.x1", "K_2T.chi1")
     d.connect("K_T.K", "z_filter.K")
     d.connect("L_T.L", "z_filter.L")
     d.connect("z_filter.z", "z_T.u")
     d.connect("z_T.y", "z_filter.z_T")
     d.connect("theta_err.y", "theta_T.u")
     d.connect("theta_T.y", "z_filter.theta_T")
-    if D > 0:
-        d.add("theta_D", TransportDelay(D, history=e["theta_err"]))
-        d.connect("theta_err.y", "theta_D.u")
-        d.connect("theta_D.y", "z_filter.theta_D")
-    else:
-        d.connect("theta_err.y", "z_filter.theta_D")
+    connect_delayed(d, "theta_D", D, e["theta_err"], "theta_err.y", "z_filter.theta_D")
     d.connect("Gamma_filter.Gamma", "z_filter.Gamma")
     d.connect("z_filter.z", "theta_err.u")
     d.connect("K_2T.K", "H_filter.K")
@@ -106,12 +94,7 @@ def averaged_exp(p: ScalarExp) -> Diagram:
     d.add("H_err", Sum("+-"))
     d.add("norm", VectorNorm(2))
 
-    if p.D > 0:
-        d.add("theta_D", TransportDelay(p.D, history=e["theta_err"]))
-        d.connect("theta_err.y", "theta_D.u")
-        d.connect("theta_D.y", "z_filter.theta_D")
-    else:
-        d.connect("theta_err.y", "z_filter.theta_D")
+    connect_delayed(d, "theta_D", p.D, e["theta_err"], "theta_err.y", "z_filter.theta_D")
     d.connect("theta_err.y", "z_filter.theta")
     d.connect("Gamma_filter.Gamma", "z_filter.Gamma")
     d.connect("z_filter.z", "theta_err.u")

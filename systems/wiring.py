@@ -46,14 +46,32 @@ def _demodulation_and_actuation(d: Diagram, dither: Dither, vec, mat):
     d.connect("dither.S", "theta.u2")
 
 
-def _theta_hat_D(d: Diagram, D: float, theta0, vec, target: str):
-    """theta_hat(t - D) into ``target``: a transport delay, or a wire when D = 0."""
+def add_pulse_gains(d: Diagram, T: float, zeta0, xi0):
+    """Figure 4: the oscillators of periods T and 2T and their pulse gains K_T, L_T, K_2T."""
+    d.add("osc_T", Oscillator(T, zeta0, name="zeta0"))
+    d.add("K_T", PulseGain(T))
+    d.add("L_T", PulseGainRate(T))
+    d.add("osc_2T", Oscillator(2 * T, xi0, name="xi0"))
+    d.add("K_2T", PulseGain(2 * T))
+    d.connect("osc_T.x1", "K_T.chi1")
+    d.connect("osc_T.x1", "L_T.chi1")
+    d.connect("osc_T.x2", "L_T.chi2")
+    d.connect("osc_2T.x1", "K_2T.chi1")
+
+
+def connect_delayed(d: Diagram, block: str, D: float, history, source: str, target: str, shape=()):
+    """source(t - D) into ``target``: a transport delay named ``block``, or a wire when D = 0."""
     if D > 0:
-        d.add("theta_hat_D", TransportDelay(D, vec, history=theta0))
-        d.connect("theta_hat.y", "theta_hat_D.u")
-        d.connect("theta_hat_D.y", target)
+        d.add(block, TransportDelay(D, shape, history=history))
+        d.connect(source, f"{block}.u")
+        d.connect(f"{block}.y", target)
     else:
-        d.connect("theta_hat.y", target)
+        d.connect(source, target)
+
+
+def _theta_hat_D(d: Diagram, D: float, theta0, vec, target: str):
+    """theta_hat(t - D) into ``target``."""
+    connect_delayed(d, "theta_hat_D", D, theta0, "theta_hat.y", target, vec)
 
 
 def _expose_monitors(d: Diagram, H_hat_source: str):
@@ -69,12 +87,7 @@ def khv_diagram(name: str, dither: Dither, *, T: float, D: float, zeta0, xi0, th
     """KHV PT-ES controller subsystem: input y; outputs theta, theta_hat, z, Gamma, H_hat."""
     vec, mat = _shapes(n)
     d = Diagram(name)
-    # Figure 4: oscillators and time-periodic gains
-    d.add("osc_T", Oscillator(T, zeta0, name="zeta0"))
-    d.add("K_T", PulseGain(T))
-    d.add("L_T", PulseGainRate(T))
-    d.add("osc_2T", Oscillator(2 * T, xi0, name="xi0"))
-    d.add("K_2T", PulseGain(2 * T))
+    add_pulse_gains(d, T, zeta0, xi0)
     # Figure 5: the three filters and their delays
     d.add("z_filter", ZFilter(z0))
     d.add("theta_hat", Integrator(theta0))
@@ -85,10 +98,6 @@ def khv_diagram(name: str, dither: Dither, *, T: float, D: float, zeta0, xi0, th
     d.add("H_hat_2T", TransportDelay(2 * T, mat, history=H_hat0))
     _demodulation_and_actuation(d, dither, vec, mat)
 
-    d.connect("osc_T.x1", "K_T.chi1")
-    d.connect("osc_T.x1", "L_T.chi1")
-    d.connect("osc_T.x2", "L_T.chi2")
-    d.connect("osc_2T.x1", "K_2T.chi1")
     # z-filter
     d.connect("K_T.K", "z_filter.K")
     d.connect("L_T.L", "z_filter.L")
