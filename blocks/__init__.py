@@ -2,7 +2,8 @@
 from .base import Block
 from .constant import Constant
 from .diagram import Diagram, DiagramError
-from .engine.simulator import Result, Simulator
+from .engine.simulator import Simulator
+from .result import Result
 from .gain import Gain
 from .integrator import Integrator
 from .oscillator import Oscillator

@@ -12,11 +12,53 @@ given by ``param_names`` / ``param_shapes``), ``u_i`` and ``y_j`` flat float64
 views in declared port order (matrices are row-major). An output function may
 read only the inputs that the block declares as feedthrough to some output;
 the scheduler may call it more than once per stage (once per output that is
-needed early), so it must be free of side effects.
+needed early), so it must be free of side effects. The argument names are the
+port names: the engine binds views by position and checks, when it lays a
+diagram out, that the names match (``check_signatures``), so a renamed or
+reordered port cannot silently feed the wrong argument.
+
+Blocks that need more than states and signals say so through hooks the engine
+calls, so the engine knows no particular block:
+
+    delay_line()        a DelayLine: the block reads its input's past (a ring buffer)
+    recording(path)     (column names, decimation): the block records its inputs
+    guards()            [Guard]: safeguards whose events the block counts in a state
 """
 from __future__ import annotations
 
+import inspect
+from dataclasses import dataclass
+from typing import Callable
+
 import numpy as np
+
+
+@dataclass(frozen=True)
+class DelayLine:
+    """What the engine needs to keep a block's input history (see TransportDelay).
+
+    read(DB, off, cap, width, newest, q, t0, dt, y) writes the input at time q
+    into the output view; commit(DB, off, cap, width, k, dt, u) stores grid
+    sample k. history(times, dt) gives values and derivatives (N, width) before
+    t0; capacity(dt) the number of samples kept; tau_param the parameter that
+    holds the delay (read at run time, so a new value needs no recompilation).
+    """
+    width: int
+    tau_param: str
+    read: Callable
+    commit: Callable
+    history: Callable
+    capacity: Callable
+
+
+@dataclass(frozen=True)
+class Guard:
+    """A numerical safeguard of a block: ``counter`` is the state that counts its events,
+    ``bound`` the parameter holding the bound, ``message(path, count, bound, t)`` the text
+    that reports them (it names the block, the bound and what the events mean)."""
+    counter: str
+    bound: str
+    message: Callable
 
 
 def as_shape(spec) -> tuple:
@@ -50,7 +92,7 @@ class Block:
     output_fn = None
     derivative_fn = None
     project_fn = None
-    is_delay = False
+    extra_funcs: tuple = ()     # functions passed after the outputs (e.g. a StaticMap's Q)
 
     def __init__(self):
         self.inputs: dict[str, tuple] = {}
@@ -111,6 +153,16 @@ class Block:
         """Inputs that output ``out`` depends on directly."""
         return [i for (i, o) in self.feedthrough if o == out]
 
+    # --- engine hooks (an ordinary block: none) ----------------------------------
+    def delay_line(self) -> DelayLine | None:
+        return None
+
+    def recording(self, path: str) -> tuple[list, int] | None:
+        return None
+
+    def guards(self) -> list:
+        return []
+
     def describe(self) -> str:
         ins = ", ".join(f"{k}{list(v)}" for k, v in self.inputs.items())
         outs = ", ".join(f"{k}{list(v)}" for k, v in self.outputs.items())
@@ -134,3 +186,44 @@ def check_finite(name: str, value) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} = {value!r} must be finite")
     return arr
+
+
+def _arg_names(fn) -> list:
+    return [p.name for p in inspect.signature(fn).parameters.values()]
+
+
+def check_signatures(path: str, blk: Block) -> None:
+    """The block's functions take exactly the arguments the engine passes, named as its ports.
+
+    output(t, x, p, <inputs>, <outputs>, <extra_funcs>), derivative(t, x, p, <inputs>, dx),
+    project(x, p). Raises ValueError naming the block, the function and the port.
+    """
+    from .flat import DiagramError
+
+    name = f"{type(blk).__name__} {path!r}"
+    ins, outs = list(blk.inputs), list(blk.outputs)
+    expected = []
+    if blk.output_fn is not None:
+        extras = [f"<function {i + 1}>" for i in range(len(blk.extra_funcs))]
+        expected.append((blk.output_fn, ["t", "x", "p"] + ins + outs, len(extras)))
+    elif outs and blk.delay_line() is None:
+        raise DiagramError(f"block {name} has outputs {outs} but no output function")
+    if blk.derivative_fn is not None:
+        expected.append((blk.derivative_fn, ["t", "x", "p"] + ins + ["dx"], 0))
+    if blk.project_fn is not None:
+        expected.append((blk.project_fn, ["x", "p"], 0))
+    for fn, want, n_extra in expected:
+        got = _arg_names(fn)
+        fname = getattr(fn, "__qualname__", repr(fn))
+        if len(got) != len(want) + n_extra:
+            raise DiagramError(
+                f"block {name}: {fname}({', '.join(got)}) takes {len(got)} arguments, but the "
+                f"engine passes {len(want) + n_extra}: ({', '.join(want)}"
+                + (f", {n_extra} function(s)" if n_extra else "") + ")")
+        for k, (g, w) in enumerate(zip(got, want)):
+            if g != w:
+                role = ("input port" if w in ins and k >= 3 else "output port" if w in outs and k >= 3
+                        else "argument")
+                raise DiagramError(f"block {name}: argument {k + 1} of {fname} is named {g!r}, but the "
+                                   f"engine passes the {role} {w!r} there (declared inputs {ins}, "
+                                   f"outputs {outs})")

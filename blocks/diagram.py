@@ -12,25 +12,10 @@ driven twice; an unconnected input is reported when the diagram is flattened.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 from .base import Block
+from .flat import EXT, DiagramError, Flat, exported_feedthrough
 
-
-class DiagramError(ValueError):
-    """A wiring error; the message names the blocks and ports involved."""
-
-
-EXT = "@in"  # marker for "driven by an exported input of the diagram"
-
-
-@dataclass
-class Flat:
-    """A diagram flattened to primitive blocks with hierarchical names."""
-    blocks: dict            # path -> primitive Block (insertion order)
-    drives: dict            # (path, input) -> (path, output) or (EXT, name)
-    outputs: dict           # exported output -> (path, output) or (EXT, name)
-    inputs: dict            # exported input -> shape
+__all__ = ["Diagram", "DiagramError", "EXT", "Flat"]
 
 
 def _split(ref: str) -> tuple[str, str]:
@@ -196,7 +181,6 @@ class Diagram(Block):
     @property
     def feedthrough(self):
         """(input, output) pairs joined by a path of direct-feedthrough edges."""
-        from .engine.ordering import exported_feedthrough
         return exported_feedthrough(self.flatten())
 
     @feedthrough.setter

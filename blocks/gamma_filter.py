@@ -28,8 +28,9 @@ the wrong sign (the true H* of the other sign) therefore stays wrong; the clamp
 count reports it. Default bound: GAMMA_MAX_FACTOR * max(1, max_ij |Gamma0_ij|)
 (1e3 for the paper's examples, whose |Gamma| stays below 1.3). A NaN input
 is not clamped (it is reported by the finiteness checks of the callers).
-``gamma_max = inf`` switches the guard off. ``systems.guards`` reads the
-counts after a run and warns.
+``gamma_max = inf`` switches the guard off. The block declares the guard
+(``guards()``): the engine's ``GuardMonitor`` reads the count and reports it
+with ``clamp_message``.
 """
 from __future__ import annotations
 
@@ -37,7 +38,7 @@ import math
 
 import numpy as np
 
-from .base import Block, check_finite
+from .base import Block, Guard, check_finite
 
 #: default gamma_max = GAMMA_MAX_FACTOR * max(1, max |Gamma0|)
 GAMMA_MAX_FACTOR = 1e3
@@ -107,6 +108,16 @@ def default_gamma_max(Gamma0) -> float:
     return GAMMA_MAX_FACTOR * max(1.0, float(np.max(np.abs(np.asarray(Gamma0, dtype=float)))))
 
 
+def clamp_message(path: str, count: int, gamma_max: float, t: float | None = None) -> str:
+    """What a clamp event means for the run (logged by the FMUs, warned by ``ptes simulate``)."""
+    when = f" by t = {t:.6g} s" if t is not None else ""
+    return (f"{path}: Gamma was clamped to max |Gamma| = gamma_max = {gamma_max:g} "
+            f"in {count} accepted step(s){when}: the Hessian estimate H_hat passed near zero "
+            "(a poor start such as |Gamma0| large or of the wrong sign, or a disturbed map); "
+            "Gamma is no longer 1/H_hat and the prescribed-time guarantee does not hold for "
+            f"this run (signal '{path}.clamped')")
+
+
 class GammaFilter(Block):
     """Gamma' = K Gamma [H_delayed - Ny] Gamma; Gamma(0) = Gamma0 (scalar or n x n).
 
@@ -141,3 +152,6 @@ class GammaFilter(Block):
         self.add_input("Ny", shape)
         self.add_output("Gamma", shape)
         self.add_output("clamped", ())
+
+    def guards(self) -> list:
+        return [Guard("clamped", "gamma_max", clamp_message)]

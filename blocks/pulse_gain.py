@@ -10,10 +10,10 @@ from __future__ import annotations
 from .base import Block, check_positive
 
 
-def pulse_gain_output(t, x, p, chi1, k):
+def pulse_gain_output(t, x, p, chi1, K):
     c = chi1[0]
     v = -c * abs(c)
-    k[0] = (2.0 / p[0]) * v if v > 0.0 else 0.0
+    K[0] = (2.0 / p[0]) * v if v > 0.0 else 0.0
 
 
 class PulseGain(Block):

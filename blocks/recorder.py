@@ -12,8 +12,6 @@ class Recorder(Block):
     Columns are named by port (or 'path.port' with prefix=True).
     """
 
-    records = True
-
     def __init__(self, signals, every: int = 1, prefix: bool = False):
         super().__init__()
         every = int(every)
@@ -24,3 +22,7 @@ class Recorder(Block):
         items = signals.items() if isinstance(signals, dict) else ((s, ()) for s in signals)
         for name, shape in items:
             self.add_input(name, shape)
+
+    def recording(self, path: str) -> tuple[list, int]:
+        """Column names of the inputs (prefixed with the block path when asked) and the decimation."""
+        return [f"{path}.{p}" if self.prefix else p for p in self.inputs], self.every

@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from .base import Block, check_positive
+from .base import Block, DelayLine, check_positive
 
 
 def delay_capacity(tau: float, dt: float) -> int:
@@ -91,8 +91,6 @@ class TransportDelay(Block):
     history(t) -> value, vectorised over an array of times where possible.
     """
 
-    is_delay = True
-
     def __init__(self, tau: float, shape=(), history=0.0, history_derivative=None):
         super().__init__()
         check_positive("tau", tau)
@@ -109,6 +107,11 @@ class TransportDelay(Block):
     @property
     def width(self) -> int:
         return int(np.prod(self.inputs["u"])) if self.inputs["u"] else 1
+
+    def delay_line(self) -> DelayLine:
+        tau = float(self.params["tau"])
+        return DelayLine(self.width, "tau", delay_read, delay_commit, self.history_samples,
+                         lambda dt: delay_capacity(tau, dt))
 
     def history_samples(self, times: np.ndarray, dt: float):
         """Values and derivatives of the history at ``times``, shape (N, width)."""

@@ -21,6 +21,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -37,6 +38,11 @@ RUNTIME_FILES = ("fmu_build/__init__.py", "fmu_build/slave.py", "fmu_build/slave
 
 class BuildError(RuntimeError):
     pass
+
+
+#: staging parses every source with ``ast``, which CPython 3.11 does not make thread-safe
+#: ("AST constructor recursion depth mismatch"); the pythonfmu builds still run in parallel
+_STAGE_LOCK = threading.Lock()
 
 
 def source_root() -> Path:
@@ -183,7 +189,8 @@ def build_fmu(model: str, out_dir, root=None) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
     dest = out_dir / f"{model}.fmu"
     with tempfile.TemporaryDirectory(prefix=f"ptes_fmu_{model}_") as tmp:
-        script, pkg_dir, _ = stage(model, Path(tmp), root)
+        with _STAGE_LOCK:
+            script, pkg_dir, _ = stage(model, Path(tmp), root)
         env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
         proc = subprocess.run([sys.executable, "-c", _CHILD, str(script), str(dest), str(pkg_dir)],
                               capture_output=True, text=True, env=env, cwd=tmp)

@@ -1,46 +1,32 @@
-"""`ptes fmu build`, `ptes cosim` and `ptes demo` (registered by systems.cli).
+"""The `ptes` entry point: the systems commands (systems.cli) and the FMU ones below.
 
     ptes fmu build [--out DIR] [--dim N] [--with-ref] [--jobs J]
     ptes cosim --controller F.fmu --plant F.fmu [--t-end S] [--step S] [--out FILE.csv] [--plot FILE.png]
     ptes cosim --ssp FILE.ssp [...]
     ptes demo --out DIR
+
+It sits on top of the three packages (fmu_build imports systems, which imports
+blocks); the shared pieces (NAME=VALUE parsing, the progress bar, output checks,
+error handling) are in systems.cli_tools, the summary and plot in blocks.result.
 """
 from __future__ import annotations
 
-import math
-
 import argparse
+import math
 import sys
 import time
 from pathlib import Path
 
-
-def _progress_wanted(quiet: bool) -> bool:
-    return not quiet and sys.stderr.isatty()
-
-
-def _parse_sets(items) -> dict:
-    out = {}
-    for item in items or []:
-        name, eq, value = item.partition("=")
-        if not eq or "." not in name:
-            raise ValueError(f"--set {item!r} must be INSTANCE.NAME=VALUE, e.g. ctrl.input_mode=hold")
-        try:
-            out[name.strip()] = float(value)
-        except ValueError:
-            out[name.strip()] = value.strip()
-    return out
+from systems import __version__
+from systems import cli as systems_cli
+from systems.cli_tools import check_output_path, parse_assignments, progress_bar, run, write_outputs
 
 
 def cmd_fmu_build(args) -> int:
-    from .build import BuildError, build_all
+    from .build import build_all
 
     log = (lambda m: None) if args.quiet else print
-    try:
-        build_all(args.out, dim=args.dim, with_ref=args.with_ref, jobs=args.jobs, log=log)
-    except (BuildError, KeyError) as e:
-        print(f"ptes: error: {e}", file=sys.stderr)
-        return 2
+    build_all(args.out, dim=args.dim, with_ref=args.with_ref, jobs=args.jobs, log=log)
     return 0
 
 
@@ -56,7 +42,10 @@ def _experiment(path) -> tuple:
 
 def run_cosim(controller=None, plant=None, ssp=None, t_end=None, step=None, record_every=0.01,
               sets=None, progress=False):
-    """Co-simulate controller + plant (or an SSP); returns (Result, columns in the ptes layout)."""
+    """Co-simulate controller + plant (or an SSP); returns the Result, its columns in the
+    `ptes simulate` layout (theta_hat, z, Gamma, H_hat, y, theta) for a controller-plant loop."""
+    from blocks.result import Result
+
     from .master import CoSimError, controller_plant, from_ssp, ptes_columns
 
     if ssp:
@@ -76,96 +65,46 @@ def run_cosim(controller=None, plant=None, ssp=None, t_end=None, step=None, reco
         raise CoSimError(f"--record-every = {record_every!r} must be a finite number > 0")
     every = max(1, int(round(record_every / step))) if record_every else 1
     res = sim.run(t_end, step, t_start=t0 or 0.0, every=every, progress=progress)
-    names = set(res.columns)
-    ctrl = "ctrl" if any(n.startswith("ctrl.") for n in names) else None
-    return res, (ptes_columns(res) if ctrl else dict(res.columns))
-
-
-def plot_columns(path, t, cols: dict, title: str):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
-    panels = [k for k in ("theta_hat", "Gamma", "y") if k in cols] or list(cols)[:3]
-    fig, axes = plt.subplots(len(panels), 1, figsize=(8, 2.6 * len(panels)), sharex=True)
-    axes = np.atleast_1d(axes)
-    for ax, name in zip(axes, panels):
-        v = np.asarray(cols[name]).reshape(len(t), -1)
-        for j in range(v.shape[1]):
-            ax.plot(t, v[:, j], lw=1.0, label=name if v.shape[1] == 1 else f"{name}[{j + 1}]")
-        ax.set_ylabel(name)
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
-    axes[-1].set_xlabel("time (s)")
-    axes[0].set_title(title)
-    fig.tight_layout()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def _write(res, cols, out, plot, title):
-    from systems.output import write_csv
-
-    if out:
-        write_csv(out, res.t, cols)
-    if plot:
-        plot_columns(plot, res.t, cols, title)
-
-
-def _summary(res, cols) -> str:
-    import numpy as np
-
-    steps, loop = res.timing.get("steps", 0), res.timing.get("loop", 0.0)
-    lines = [f"co-simulated {res.t[0]:g}..{res.t[-1]:g} s: {steps} communication steps, "
-             f"{loop:.1f} s ({1e6 * loop / max(steps, 1):.1f} us/step), {res.t.size} rows"]
-    for name, v in cols.items():
-        lines.append(f"  {name}(end) = {np.array2string(np.asarray(v[-1]), precision=6)}")
-    return "\n".join(lines)
+    if any(n.startswith("ctrl.") for n in res.columns):
+        res = Result(res.t, ptes_columns(res), res.meta)
+    return res
 
 
 def cmd_cosim(args) -> int:
-    from systems.cli import check_output_path
-
-    from .master import CoSimError
-
     check_output_path("--out", args.out)
     check_output_path("--plot", args.plot)
+    bar = progress_bar("cosim", args.quiet)
     try:
-        res, cols = run_cosim(args.controller, args.plant, args.ssp, args.t_end, args.step,
-                              args.record_every, _parse_sets(args.set), _progress_wanted(args.quiet))
-        _write(res, cols, args.out, args.plot, "co-simulation " + (Path(args.ssp).name if args.ssp else
-                                                                    f"{Path(args.controller).name} + "
-                                                                    f"{Path(args.plant).name}"))
-    except CoSimError as e:
-        print(f"ptes: error: {e}", file=sys.stderr)
-        return 2
-    if not args.quiet and args.out != "-":
-        print(_summary(res, cols))
+        res = run_cosim(args.controller, args.plant, args.ssp, args.t_end, args.step, args.record_every,
+                        parse_assignments(args.set, qualified=True), bar)
+    finally:
+        if bar is not None:
+            bar.close()
+    res.meta["title"] = "co-simulation " + (Path(args.ssp).name if args.ssp else
+                                            f"{Path(args.controller).name} + {Path(args.plant).name}")
+    write_outputs(res, args.out, args.plot, args.quiet)
     return 0
 
 
 def cmd_demo(args) -> int:
     from .build import build_all
-    from .master import CoSimError
 
     out = Path(args.out)
     fmu_dir = out / "fmu"
     log = (lambda m: None) if args.quiet else print
     t0 = time.perf_counter()
     build_all(fmu_dir, dim=2, log=log)
+    bar = progress_bar("cosim", args.quiet)
     try:
-        res, cols = run_cosim(fmu_dir / "PTESController.fmu", fmu_dir / "DelayedQuadraticMap.fmu",
-                              t_end=args.t_end, step=args.step, progress=_progress_wanted(args.quiet))
-    except CoSimError as e:
-        print(f"ptes: error: {e}", file=sys.stderr)
-        return 2
+        res = run_cosim(fmu_dir / "PTESController.fmu", fmu_dir / "DelayedQuadraticMap.fmu",
+                        t_end=args.t_end, step=args.step, progress=bar)
+    finally:
+        if bar is not None:
+            bar.close()
+    res.meta["title"] = "KHV PT-ES, scalar paper example, co-simulated FMUs"
     csv, png = out / "cosim_scalar.csv", out / "cosim_scalar.png"
-    _write(res, cols, csv, png, "KHV PT-ES, scalar paper example, co-simulated FMUs")
+    write_outputs(res, csv, png, args.quiet)
     if not args.quiet:
-        print(_summary(res, cols))
         print(f"wrote {csv}\nwrote {png}\n({time.perf_counter() - t0:.0f} s in all)")
     return 0
 
@@ -213,11 +152,21 @@ def register(sub) -> None:
     d.set_defaults(func=cmd_demo)
 
 
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="ptes", description="KHV prescribed-time Newton extremum seeking")
+    ap.add_argument("--version", action="version", version=f"ptes {__version__}")
+    sub = ap.add_subparsers(dest="command", metavar="COMMAND")
+    systems_cli.register(sub)
+    register(sub)
+    return ap
+
+
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="ptes")
-    register(ap.add_subparsers(dest="command", required=True))
-    args = ap.parse_args(argv)
-    return int(args.func(args) or 0)
+    """The `ptes` command (pyproject's console script)."""
+    from .build import BuildError
+    from .master import CoSimError
+
+    return run(build_parser(), argv, errors=(BuildError, CoSimError, KeyError))
 
 
 if __name__ == "__main__":

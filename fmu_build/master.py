@@ -30,33 +30,16 @@ output -> input, inputs connected twice and inputs left unconnected raise
 from __future__ import annotations
 
 import math
-import sys
 import time as _time
-from dataclasses import dataclass, field
-
 import numpy as np
+
+from blocks.result import Result
+from systems.cli_tools import Progress
 
 from . import hostfix
 from .master_instance import STATUS, CoSimError, _Fmu, _Log, _split
 
 hostfix.install()
-
-
-@dataclass
-class Result:
-    t: np.ndarray
-    columns: dict                          # "inst.var" -> (N,) array
-    messages: list = field(default_factory=list)
-    timing: dict = field(default_factory=dict)   # seconds: "setup" (instantiate + init), "loop"
-
-    def __getitem__(self, name):
-        try:
-            return self.columns[name]
-        except KeyError:
-            raise KeyError(f"{name!r} was not recorded; recorded: {sorted(self.columns)}") from None
-
-    def __contains__(self, name):
-        return name in self.columns
 
 
 class CoSimulation:
@@ -138,11 +121,12 @@ class CoSimulation:
 
     # --- running -----------------------------------------------------------------------
     def run(self, t_end: float, step: float, t_start: float = 0.0, record=None, every: int = 1,
-            progress: bool = False) -> Result:
+            progress=False) -> Result:
         """Simulate [t_start, t_end] with communication step ``step``.
 
         record: list of "inst.var" (default: every output of every FMU);
-        every: record every ``every``-th communication point (and the last).
+        every: record every ``every``-th communication point (and the last);
+        progress: True for a progress bar on stderr, or a callable progress(t, t_end).
         """
         t_end, step, t_start = float(t_end), float(step), float(t_start)
         if not (math.isfinite(step) and step > 0):
@@ -172,7 +156,7 @@ class CoSimulation:
             self._initialize(t_start)
             w1 = _time.perf_counter()
             res = self._loop(t_start, t_end, step, n_steps, rec, every, progress)
-            res.timing = {"setup": w1 - w0, "loop": _time.perf_counter() - w1, "steps": n_steps}
+            res.meta.update(setup_s=w1 - w0, loop_s=_time.perf_counter() - w1, steps=n_steps, dt=step)
             return res
         finally:
             for f in self.fmus.values():
@@ -200,7 +184,6 @@ class CoSimulation:
 
         fmus = self.fmus
         names = list(fmus)
-        index = {n: i for i, n in enumerate(names)}
         # value buffers: per FMU, the outputs read (connected or recorded) and the inputs set
         outs = {n: [] for n in names}
         ins = {n: [] for n in names}
@@ -288,7 +271,7 @@ class CoSimulation:
                 r[c] = j if buf is None else buf[j]
             row += 1
 
-        bar = _Progress(t_start, t_end) if progress else None
+        bar = progress if callable(progress) else Progress("cosim", t0=t_start) if progress else None
         check = max(1, n_steps // 200)
         t = t_start
         for k in range(n_steps):
@@ -303,37 +286,15 @@ class CoSimulation:
                     fail(f, f"fmi2DoStep(t = {t!r}, h = {h!r})", s)
             t = t_next
             if bar is not None and k % check == 0:
-                bar(t)
+                bar(t, t_end)
         exchange()
         record(t)
         if bar is not None:
-            bar(t_end, final=True)
+            bar(t_end, t_end)
+            if not callable(progress):
+                bar.close()
         cols = {f"{inst}.{var}": data[:row, c].copy() for c, (inst, var) in enumerate(rec)}
-        return Result(tt[:row].copy(), cols, list(self.log.messages))
-
-
-class _Progress:
-    """A one-line progress bar on stderr (redrawn at most 10 times a second)."""
-
-    def __init__(self, t0, t1, width=30):
-        self.t0, self.t1, self.width = t0, t1, width
-        self.start = _time.perf_counter()
-        self.last = -1.0
-
-    def __call__(self, t, final=False):
-        now = _time.perf_counter()
-        if not final and now - self.last < 0.1:
-            return
-        self.last = now
-        frac = min(max((t - self.t0) / (self.t1 - self.t0), 0.0), 1.0)
-        done = int(round(frac * self.width))
-        el = now - self.start
-        eta = el * (1 - frac) / frac if frac > 0 else float("nan")
-        sys.stderr.write(f"\rcosim [{'#' * done}{'-' * (self.width - done)}] {100 * frac:5.1f}%  "
-                         f"t = {t:.4g}/{self.t1:.4g} s  {el:5.1f} s, eta {eta:4.0f} s ")
-        if final:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
+        return Result(tt[:row].copy(), cols, {"messages": list(self.log.messages)})
 
 
 # --- the project's loops ----------------------------------------------------------------

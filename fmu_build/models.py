@@ -1,8 +1,11 @@
 """What each FMU exposes: variables (names, units, starts) and how its parameters build a diagram.
 
-Bundled into every FMU with the rest of the project code. No maths here: the
-parameter values go to the systems' own dataclasses (which validate them and
-name the offending parameter) and the diagrams come from ``systems``/``blocks``.
+Bundled into every FMU with the rest of the project code. No maths here, and no
+parameter list either: the variables of each FMU are the parameters that the
+systems' dataclasses declare for its role (``systems.declare``), with their
+units, descriptions and bounds; the values go back to those dataclasses (which
+validate them and name the offending parameter) and the diagrams come from
+``systems``/``blocks``.
 
 FMI names follow the structured convention: vectors ``theta[1]``..``theta[n]``,
 matrices ``Gamma[1,1]``..``Gamma[n,n]`` (row-major, 1-based, as the engine
@@ -10,13 +13,36 @@ stores them).
 """
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from systems.declare import choice, declared, param
+
 DT_DEFAULT = 1e-4
 INPUT_MODES = ("extrapolate", "cubic", "hold")
+
+
+@dataclass
+class FMUOptions:
+    """The settings every FMU of this project has besides its model's parameters."""
+    dt: float = param(DT_DEFAULT, unit="s", fmu="fmu", bounds="> 0; resolves the dither; <= every delay",
+                      doc="internal fixed step of the RK4 integrator (the communication step need not "
+                          "be a multiple of it)")
+    input_mode: str = param("extrapolate", kind="choice", choices=INPUT_MODES, fmu="fmu",
+                            doc="how the input is continued over a communication step: 'extrapolate' "
+                                "(default: quartic through the last 5 samples, reduced to the cubic "
+                                "exact at the RK4 stage times), 'cubic' (Lagrange cubic through the "
+                                "last 4 samples) or 'hold' (zero-order hold)")
+
+    def __post_init__(self):
+        self.input_mode = choice("input_mode", self.input_mode, INPUT_MODES)
+        dt = float(self.dt)
+        if not math.isfinite(dt) or dt <= 0:
+            raise ValueError(f"dt = {dt!r} must be a finite number > 0")
+        self.dt = dt
 
 
 @dataclass
@@ -71,7 +97,7 @@ class Built:
     delay_only: bool = False       # does the input feed nothing but transport delays (D >= dt)?
 
 
-# --- naming helpers ------------------------------------------------------------------
+# --- variables from the declarations --------------------------------------------------
 def vec_names(base: str, n: int) -> list:
     return [f"{base}[{i + 1}]" for i in range(n)]
 
@@ -80,29 +106,31 @@ def mat_names(base: str, n: int) -> list:
     return [f"{base}[{i + 1},{j + 1}]" for i in range(n) for j in range(n)]
 
 
-def _params(key, names, starts, unit, desc):
-    starts = list(np.ravel(starts))
-    return [Var(nm, "parameter", float(s), unit, desc, key=key, index=i)
-            for i, (nm, s) in enumerate(zip(names, starts))]
+def fmi_names(d, n: int) -> list:
+    """FMI variable names of one declared parameter (structured naming, 1-based, row-major)."""
+    if d.kind == "phase":
+        return [f"{d.name}_1", f"{d.name}_2"]
+    if d.kind == "vector":
+        return vec_names(d.name, n)
+    if d.kind == "matrix":
+        return mat_names(d.name, n)
+    return [d.name]
 
 
-def _scalar(key, start, unit, desc):
-    return _params(key, [key], [start], unit, desc)
-
-
-def _common_params(mode_desc: str):
-    return [Var("dt", "parameter", DT_DEFAULT, "s",
-                "internal fixed step of the RK4 integrator (the communication step need not be a "
-                "multiple of it)", key="dt"),
-            Var("input_mode", "parameter", "extrapolate", None, mode_desc, vtype="String",
-                key="input_mode")]
-
-
-_MODE = ("how the input {u} is continued over a communication step: 'extrapolate' (default: "
-         "quartic through the last 5 samples, reduced to the cubic exact at the RK4 stage times), "
-         "'cubic' (Lagrange cubic through the last 4 samples) or 'hold' (zero-order hold)")
-_MODE_CTRL = _MODE.format(u="y")
-_MODE_PLANT = _MODE.format(u="theta")
+def parameter_vars(p, role: str, n: int = 1) -> list:
+    """The FMU parameters of role ``role``: the declared fields of ``p``'s class, started at
+    ``p``'s values (derived ones included, e.g. Gamma0 = 1/H_hat0)."""
+    out = []
+    for d in declared(type(p), role) + declared(FMUOptions):
+        desc = d.doc + (f" ({d.bounds})" if d.bounds and d.kind != "choice" else "")
+        value = getattr(p, d.name) if hasattr(p, d.name) else d.default
+        if d.kind == "choice":
+            out.append(Var(d.name, "parameter", str(value), None, desc, vtype="String", key=d.name))
+            continue
+        starts = np.ravel(np.asarray(value, dtype=float))
+        out += [Var(nm, "parameter", float(v), d.unit, desc, key=d.name, index=i)
+                for i, (nm, v) in enumerate(zip(fmi_names(d, n), starts))]
+    return out
 
 
 def _outputs(ports: list, n: int, units: dict, descs: dict) -> list:
@@ -130,208 +158,101 @@ _OUT_DESC = {
 }
 
 
-def _values(vals: dict, key: str):
-    return vals[key]
+def _make(cls, role: str, vals: dict, fixed: dict, n: int = 1):
+    """The parameter set from the FMU values (by key) and the values the FMU fixes."""
+    kw = {}
+    for d in declared(cls, role):
+        v = vals[d.name]
+        kw[d.name] = tuple(np.ravel(v)) if d.kind == "phase" else (
+            np.reshape(v, (n, n)) if d.kind == "matrix" else v)
+    return cls(**kw, **fixed)
 
 
-def _mode(vals) -> str:
-    mode = str(vals["input_mode"])
-    if mode not in INPUT_MODES:
-        raise ValueError(f"input_mode = {mode!r} must be one of {list(INPUT_MODES)}")
-    return mode
+def _options(vals) -> FMUOptions:
+    return FMUOptions(vals["dt"], str(vals["input_mode"]))
 
 
-def _dt(vals) -> float:
-    import math
-    dt = float(vals["dt"])
-    if not math.isfinite(dt) or dt <= 0:
-        raise ValueError(f"dt = {dt!r} must be a finite number > 0")
-    return dt
+def _controller(name, description, cls, builder, p, n, fixed, stop):
+    """A controller FMU: input y, outputs theta, theta_hat, z, Gamma, H_hat (vectors for n > 1)."""
+    v = parameter_vars(p, "controller", n)
+    v.append(Var("y", "input", 0.0, "1", "measured map output y(t)", key="y"))
+    ports = [("theta", n), ("theta_hat", n), ("z", n), ("Gamma", n * n), ("H_hat", n * n)]
+    descs = dict(_OUT_DESC, H_hat="1/Gamma (the baseline has no Hessian filter)") \
+        if not hasattr(p, "zeta0") else _OUT_DESC
+    v += _outputs(ports, n, _OUT_UNITS, descs)
+
+    def build(vals):
+        q = _make(cls, "controller", vals, fixed, n)
+        opts = _options(vals)
+        return Built(builder(q), q.check_dt(opts.dt), opts.input_mode, False)
+
+    return ModelSpec(name, description, "controller", "y", 1, ports, v, build, (0.0, stop, 1e-4))
 
 
-# --- scalar KHV controller -------------------------------------------------------------
+# --- the models --------------------------------------------------------------------------
 def scalar_controller_spec() -> ModelSpec:
+    from systems.khv_scalar import khv_controller
     from systems.params import ScalarKHV
-    p = ScalarKHV()
-    v = []
-    v += _scalar("T_star", p.T_star, "s", "prescribed convergence time T* (T = (2D + T*)/(4 - delta_zeta + c))")
-    v += _scalar("D", p.D, "s", "known map delay D (dither phase advance and theta_hat(t - D))")
-    v += _scalar("a", p.a, "1", "dither amplitude a (0 < a < 1)")
-    v += _scalar("omega", p.omega, "rad/s", "dither frequency omega")
-    v += _params("zeta0", ["zeta0_1", "zeta0_2"], p.zeta0, "1",
-                 "initial state of the T-oscillator zeta on the unit circle")
-    v += _params("xi0", ["xi0_1", "xi0_2"], p.xi0, "1",
-                 "initial state of the 2T-oscillator xi on the unit circle")
-    v += _scalar("theta0", p.theta0, "1", "theta_hat on the initial interval [-2T, 0]")
-    v += _scalar("z0", p.z0, "1/s", "z on the initial interval [-2T, 0]")
-    v += _scalar("Gamma0", p.Gamma0, "1", "Gamma on [-2T, 0] (H_hat = 1/Gamma0 there)")
-    v += _common_params(_MODE_CTRL)
-    v.append(Var("y", "input", 0.0, "1", "measured map output y(t)", key="y"))
-    ports = [("theta", 1), ("theta_hat", 1), ("z", 1), ("Gamma", 1), ("H_hat", 1)]
-    v += _outputs(ports, 1, _OUT_UNITS, _OUT_DESC)
-
-    def build(vals):
-        from systems.khv_scalar import khv_controller
-        q = ScalarKHV(T_star=vals["T_star"], D=vals["D"], a=vals["a"], omega=vals["omega"],
-                      zeta0=tuple(vals["zeta0"]), xi0=tuple(vals["xi0"]), theta0=vals["theta0"],
-                      z0=vals["z0"], Gamma0=vals["Gamma0"])
-        dt = q.check_dt(_dt(vals))
-        return Built(khv_controller(q), dt, _mode(vals), False)
-
-    return ModelSpec("PTESController",
-                     "KHV prescribed-time Newton extremum seeking controller, scalar, map delay D "
-                     "(Espitia, Poveda, Krstic); input y, output theta = theta_hat + S_D",
-                     "controller", "y", 1, ports, v, build, (0.0, 100.0, 1e-4))
+    return _controller("PTESController",
+                       "KHV prescribed-time Newton extremum seeking controller, scalar, map delay D "
+                       "(Espitia, Poveda, Krstic); input y, output theta = theta_hat + S_D",
+                       ScalarKHV, khv_controller, ScalarKHV(), 1, {}, 100.0)
 
 
-# --- scalar exponential baseline -------------------------------------------------------
 def exp_controller_spec() -> ModelSpec:
+    from systems.exp_scalar import exp_controller
     from systems.params import ScalarExp
-    p = ScalarExp()
-    v = []
-    v += _scalar("D", p.D, "s", "known map delay D (predictor term and dither phase advance)")
-    v += _scalar("a", p.a, "1", "dither amplitude a (0 < a < 1)")
-    v += _scalar("omega", p.omega, "rad/s", "dither frequency omega")
-    v += _scalar("theta0", p.theta0, "1", "theta_hat on the initial interval [-D, 0]")
-    v += _scalar("z0", p.z0, "1/s", "initial z")
-    v += _scalar("Gamma0", p.Gamma0, "1", "initial Gamma (estimate of 1/H*)")
-    v += _scalar("c", p.c, "1/s", "z-filter gain c (c > K > 0)")
-    v += _scalar("K", p.K, "1/s", "Newton gain K (0 < K < c)")
-    v += _scalar("w_r", p.w_r, "1/s", "Riccati filter gain w_r > 0")
-    v += _common_params(_MODE_CTRL)
-    v.append(Var("y", "input", 0.0, "1", "measured map output y(t)", key="y"))
-    ports = [("theta", 1), ("theta_hat", 1), ("z", 1), ("Gamma", 1), ("H_hat", 1)]
-    v += _outputs(ports, 1, _OUT_UNITS, dict(_OUT_DESC, H_hat="1/Gamma (the baseline has no Hessian filter)"))
-
-    def build(vals):
-        from systems.exp_scalar import exp_controller
-        q = ScalarExp(D=vals["D"], a=vals["a"], omega=vals["omega"], theta0=vals["theta0"],
-                      z0=vals["z0"], Gamma0=vals["Gamma0"], c=vals["c"], K=vals["K"], w_r=vals["w_r"])
-        dt = q.check_dt(_dt(vals))
-        return Built(exp_controller(q), dt, _mode(vals), False)
-
-    return ModelSpec("ExpNewtonController",
-                     "Exponential delay-compensated Newton extremum seeking controller (Oliveira, "
-                     "Krstic, Tsubakino 2017), the paper's baseline; same ports as PTESController",
-                     "controller", "y", 1, ports, v, build, (0.0, 100.0, 1e-4))
-
-
-# --- multivariable KHV controller ----------------------------------------------------------
-def multivar_example(n: int) -> dict:
-    """The paper's multivariable example for n = 2; for other n the same pattern, blockwise."""
-    n = int(n)
-    if n < 1:
-        raise ValueError(f"dim = {n!r} must be >= 1")
-    blocks_ = [np.array([[-2.0, -2.0], [-2.0, -4.0]])] * (n // 2) + ([np.array([[-2.0]])] if n % 2 else [])
-    H = np.zeros((n, n))
-    k = 0
-    for b in blocks_:
-        m = b.shape[0]
-        H[k:k + m, k:k + m] = b
-        k += m
-    theta_star = np.array([float(i % 2) for i in range(n)])          # (0, 1, 0, 1, ...)
-    theta0 = theta_star + np.array([-1.0 if i % 2 == 0 else 1.0 for i in range(n)])
-    Gamma0 = -np.diag([0.01 if i % 2 == 0 else 0.005 for i in range(n)])
-    return {"theta_star": theta_star, "H_star": H, "y_star": 1.0, "theta0": theta0, "Gamma0": Gamma0}
+    return _controller("ExpNewtonController",
+                       "Exponential delay-compensated Newton extremum seeking controller (Oliveira, "
+                       "Krstic, Tsubakino 2017), the paper's baseline; same ports as PTESController",
+                       ScalarExp, exp_controller, ScalarExp(), 1, {}, 100.0)
 
 
 def multivar_controller_spec(n: int) -> ModelSpec:
-    from systems.params_multivar import MultivarKHV
-    ex = multivar_example(n)
-    p = MultivarKHV(theta_star=ex["theta_star"], H_star=ex["H_star"], y_star=ex["y_star"],
-                    theta0=ex["theta0"], Gamma0=ex["Gamma0"], z0=np.zeros(n))
-    v = []
-    v += _scalar("T_star", p.T_star, "s", "prescribed convergence time T* (T = T*/(4 - delta_zeta + c))")
-    v += _params("a", vec_names("a", n), p.a, "1", "dither amplitude of each channel")
-    v += _scalar("omega", p.omega, "rad/s",
-                 "base dither frequency; channel i runs at omega_i' omega (n = 2: 50 omega, 70 omega)")
-    v += _params("zeta0", ["zeta0_1", "zeta0_2"], p.zeta0, "1", "initial state of the T-oscillator")
-    v += _params("xi0", ["xi0_1", "xi0_2"], p.xi0, "1", "initial state of the 2T-oscillator")
-    v += _params("theta0", vec_names("theta0", n), p.theta0, "1", "theta_hat on [-2T, 0]")
-    v += _params("z0", vec_names("z0", n), p.z0, "1/s", "z on [-2T, 0]")
-    v += _params("Gamma0", mat_names("Gamma0", n), p.Gamma0, "1",
-                 "Gamma on [-2T, 0] (H_hat = inv(Gamma0) there)")
-    v += _common_params(_MODE_CTRL)
-    v.append(Var("y", "input", 0.0, "1", "measured map output y(t)", key="y"))
-    ports = [("theta", n), ("theta_hat", n), ("z", n), ("Gamma", n * n), ("H_hat", n * n)]
+    from systems.khv_multivar import khv_multivar_controller
+    from systems.params_multivar import MultivarKHV, example
+    ex = example(n)
+    fixed = {k: ex[k] for k in ("theta_star", "H_star", "y_star")}   # n and a valid map
+    return _controller(f"PTESController_n{n}",
+                       f"KHV prescribed-time multivariable Newton extremum seeking controller, n = {n}, "
+                       "delay-free map; input y, outputs theta[i] = theta_hat[i] + S_i",
+                       MultivarKHV, khv_multivar_controller, MultivarKHV(**fixed), n, fixed, 60.0)
+
+
+def _plant(name, description, cls, p, n, stop):
+    """A plant FMU: input theta (n values), output y = Q(theta(t - D))."""
+    from blocks.delayed_map import DelayedMap
+
+    v = parameter_vars(p, "plant", n)
+    starts = np.ravel(p.theta_history)
+    v += [Var(nm, "input", float(s), "1", "map input theta(t)", key="theta", index=i)
+          for i, (nm, s) in enumerate(zip(["theta"] if n == 1 else vec_names("theta", n), starts))]
+    ports = [("y", 1)]
     v += _outputs(ports, n, _OUT_UNITS, _OUT_DESC)
 
     def build(vals):
-        from systems.khv_multivar import khv_multivar_controller
-        q = MultivarKHV(T_star=vals["T_star"], a=vals["a"], omega=vals["omega"],
-                        zeta0=tuple(vals["zeta0"]), xi0=tuple(vals["xi0"]), theta0=vals["theta0"],
-                        z0=vals["z0"], Gamma0=np.reshape(vals["Gamma0"], (n, n)),
-                        theta_star=ex["theta_star"], H_star=ex["H_star"], y_star=ex["y_star"])
-        dt = q.check_dt(_dt(vals))
-        return Built(khv_multivar_controller(q), dt, _mode(vals), False)
+        q = _make(cls, "plant", vals, {}, n)
+        opts = _options(vals)
+        dt = q.check_dt(opts.dt)
+        plant = DelayedMap(q.D, q.y_star, q.theta_star, q.H_star, theta_history=q.theta_history)
+        return Built(plant, dt, opts.input_mode, q.D == 0, delay_only=q.D > 0)
 
-    return ModelSpec(f"PTESController_n{n}",
-                     f"KHV prescribed-time multivariable Newton extremum seeking controller, n = {n}, "
-                     "delay-free map; input y, outputs theta[i] = theta_hat[i] + S_i",
-                     "controller", "y", 1, ports, v, build, (0.0, 60.0, 1e-4))
-
-
-# --- plants ---------------------------------------------------------------------------
-def _plant_build(n: int | None):
-    def build(vals):
-        from blocks.delayed_map import DelayedMap
-        from systems.params import check_dt, finite, nonnegative
-        D = nonnegative("D", vals["D"])
-        y_star = finite("y_star", vals["y_star"])
-        if n is None:
-            theta_star = finite("theta_star", vals["theta_star"])
-            H = finite("H_star", vals["H_star"])
-            hist = finite("theta_history", vals["theta_history"])
-        else:
-            from systems.params_multivar import matrix, symmetric, vector
-            theta_star = vector("theta_star", vals["theta_star"], n)
-            H = symmetric("H_star", matrix("H_star", vals["H_star"], n))
-            hist = vector("theta_history", vals["theta_history"], n)
-        dt = check_dt(_dt(vals), None, {"D": D})
-        plant = DelayedMap(D, y_star, theta_star, H, theta_history=hist)
-        return Built(plant, dt, _mode(vals), D == 0, delay_only=D > 0)
-    return build
+    return ModelSpec(name, description, "plant", "theta", n, ports, v, build, (0.0, stop, 1e-4))
 
 
 def scalar_plant_spec() -> ModelSpec:
-    from systems.params import ScalarKHV
-    p = ScalarKHV()
-    v = []
-    v += _scalar("D", p.D, "s", "output delay D: y(t) = Q(theta(t - D))")
-    v += _scalar("y_star", p.y_star, "1", "extremum value y*")
-    v += _scalar("theta_star", p.theta_star, "1", "optimiser theta*")
-    v += _scalar("H_star", p.H_star, "1", "Hessian H* of Q(theta) = y* + H*/2 (theta - theta*)^2")
-    v += _scalar("theta_history", p.theta0, "1",
-                 "input theta assumed on [-D, 0) (the native closed loop uses theta0)")
-    v += _common_params(_MODE_PLANT)
-    v.append(Var("theta", "input", p.theta0, "1", "map input theta(t)", key="theta"))
-    ports = [("y", 1)]
-    v += _outputs(ports, 1, _OUT_UNITS, _OUT_DESC)
-    return ModelSpec("DelayedQuadraticMap",
-                     "Quadratic map with output delay, y(t) = y* + H*/2 (theta(t - D) - theta*)^2 "
-                     "(the paper's scalar example)",
-                     "plant", "theta", 1, ports, v, _plant_build(None), (0.0, 100.0, 1e-4))
+    from systems.params import MapPlant
+    return _plant("DelayedQuadraticMap",
+                  "Quadratic map with output delay, y(t) = y* + H*/2 (theta(t - D) - theta*)^2 "
+                  "(the paper's scalar example)", MapPlant, MapPlant(), 1, 100.0)
 
 
 def multivar_plant_spec(n: int) -> ModelSpec:
-    ex = multivar_example(n)
-    v = []
-    v += _scalar("D", 0.0, "s", "output delay D: y(t) = Q(theta(t - D)) (the paper's example is delay-free)")
-    v += _scalar("y_star", ex["y_star"], "1", "extremum value y*")
-    v += _params("theta_star", vec_names("theta_star", n), ex["theta_star"], "1", "optimiser theta*")
-    v += _params("H_star", mat_names("H_star", n), ex["H_star"], "1",
-                 "symmetric Hessian H* of Q = y* + 1/2 (theta - theta*)^T H* (theta - theta*)")
-    v += _params("theta_history", vec_names("theta_history", n), ex["theta0"], "1",
-                 "input theta assumed on [-D, 0) (used when D > 0)")
-    v += _common_params(_MODE_PLANT)
-    v += [Var(nm, "input", float(s), "1", "map input theta(t)", key="theta", index=i)
-          for i, (nm, s) in enumerate(zip(vec_names("theta", n), ex["theta0"]))]
-    ports = [("y", 1)]
-    v += _outputs(ports, n, _OUT_UNITS, _OUT_DESC)
-    return ModelSpec(f"DelayedQuadraticMap_n{n}",
-                     f"Quadratic map of {n} inputs with output delay D (default 0), "
-                     "y(t) = y* + 1/2 (theta(t - D) - theta*)^T H* (theta(t - D) - theta*)",
-                     "plant", "theta", n, ports, v, _plant_build(n), (0.0, 60.0, 1e-4))
+    from systems.params_multivar import MultivarMapPlant, example
+    return _plant(f"DelayedQuadraticMap_n{n}",
+                  f"Quadratic map of {n} inputs with output delay D (default 0), "
+                  "y(t) = y* + 1/2 (theta(t - D) - theta*)^T H* (theta(t - D) - theta*)",
+                  MultivarMapPlant, MultivarMapPlant(theta_star=example(n)["theta_star"]), n, 60.0)
 
 
 # --- registry ---------------------------------------------------------------------------

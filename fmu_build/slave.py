@@ -41,7 +41,6 @@ from .slave_state import SlaveState
 
 #: the package this module was imported under ("ptes_<model>_<hash>" inside an FMU)
 PACKAGE = __name__.rsplit(".", 2)[0] if __name__.count(".") >= 2 else None
-_C_U = 8                                   # blocks.engine.cosim_kernel.C_U (checked in _build)
 
 
 class PTESSlave(SlaveState, Fmi2Slave):
@@ -289,12 +288,10 @@ class PTESSlave(SlaveState, Fmi2Slave):
 
     def _build(self, params: dict):
         """Validate the parameters and build the simulator (raises ValueError naming one)."""
-        from blocks.engine import cosim_kernel
         from blocks.engine.cosim_port import CoSimPort
+        from blocks.engine.guards import GuardMonitor
         from blocks.engine.simulator import Simulator
-        from systems.guards import GuardMonitor
 
-        assert cosim_kernel.C_U == _C_U
         built = self.spec.build(models.collect(self.spec, params))
         sim = Simulator(built.diagram, built.dt, t0=self._t_start)
         port = CoSimPort(sim, self.spec.input_port, built.input_mode, built.delay_only)
@@ -310,6 +307,7 @@ class PTESSlave(SlaveState, Fmi2Slave):
                 k += 1
         self._sim, self._built, self._sim_params = sim, built, dict(params)
         self._port, self._C, self._cosim = port, port.buffer, sim.module.cosim_step
+        self._sample = port.sample
         monitor = GuardMonitor(sim)
         self._guard = monitor if monitor.watches else None   # controllers with a Gamma filter
         self._watch = tuple(monitor.offsets)
@@ -342,9 +340,9 @@ class PTESSlave(SlaveState, Fmi2Slave):
             if self._ready:
                 sim, C = self._sim, self._C
                 if self._width == 1:
-                    C[_C_U] = self._u[0]
+                    self._sample[0] = self._u[0]
                 else:
-                    C[_C_U:_C_U + self._width] = self._u
+                    self._sample[:] = self._u
                 r = self._cosim(sim.F, sim.I, sim.REC, C, current_time, step_size)
                 if r == 0:
                     self._dirty = self._ft

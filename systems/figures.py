@@ -1,4 +1,4 @@
-"""The paper's Figures 1-7 (SPEC 9) regenerated from the block diagrams (matplotlib, Agg).
+"""The paper's Figures 1-7 (docs/algorithms.md, "Figures") regenerated from the block diagrams (matplotlib, Agg).
 
     make_figures("out/figures")        # fig1_deadbeat.png ... fig7_multivariable.png
 
@@ -185,32 +185,3 @@ def make_figures(out_dir, dt: float = 1e-4, log=print) -> list[str]:
     paths.append(fig_averaged(out / "fig6_averaged_error.png", dt, log))
     paths.append(fig_multivar(out / "fig7_multivariable.png", dt, log))
     return paths
-
-
-# --- `ptes simulate --plot` ---------------------------------------------------------------
-def plot_run(sc, run, path):
-    """One panel per recorded signal (vector and matrix entries as separate lines)."""
-    plt = _plt()
-    names = list(run.columns)
-    ncol = 2 if len(names) > 3 else 1
-    nrow = -(-len(names) // ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(5.5 * ncol, 2.3 * nrow), squeeze=False, sharex=True)
-    settle = getattr(run.params, "settle", None)
-    for ax, name in zip(axes.ravel(), names):
-        v = run.columns[name].reshape(run.t.size, -1)
-        for k in range(v.shape[1]):
-            ax.plot(run.t, v[:, k], lw=0.9)
-        ax.set_ylabel(name)
-        if settle is not None:
-            for t_mark, ls in ((settle.hessian, ":"), (settle.theta, "--")):
-                ax.axvline(t_mark, color="0.5", ls=ls, lw=0.8)
-        deadbeat = getattr(run.params, "deadbeat", None)
-        if deadbeat is not None:
-            ax.axvline(deadbeat, color="0.5", ls="--", lw=0.8)
-    for ax in axes.ravel()[len(names):]:
-        ax.set_visible(False)
-    for ax in axes[-1]:
-        ax.set_xlabel("t [s]")
-    fig.suptitle(f"ptes simulate {sc.name}: {sc.description}", fontsize=9)
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    return _finish(fig, path)

@@ -1,147 +1,28 @@
-"""Parameter sets of the paper's examples, validated on construction.
+"""Parameter sets of the paper's scalar examples, validated on construction.
 
-Every check raises ValueError naming the parameter, its value and the bound.
-Defaults are the paper's numerical examples (SPEC section 8).
-
-Numerical requirements enforced here (stated once, used everywhere):
-
-* time-scale ordering 2 pi/omega << D < T  (or << T when D = 0): enforced as
-  2 pi/omega_min <= TIME_SCALE_RATIO * D (D > 0), else <= TIME_SCALE_RATIO * T,
-  with TIME_SCALE_RATIO = 0.1 (the paper's scalar example has 2 pi/omega = 0.0013 D,
-  the literal multivariable reading 50 rad/s has 2 pi/50 = 0.034 T);
-* dt resolves the dither: dt <= (2 pi/omega_max) / MIN_STEPS_PER_DITHER_PERIOD;
-* every transport delay (D, T, 2T, 4T) is >= dt.
+Every field is declared once with ``systems.declare.param`` (unit, description,
+bounds, FMU role); every check raises ValueError naming the parameter, its
+value and the bound (``systems.validate``). Defaults are the paper's numerical
+examples (docs/theory.md, "The paper's numerical examples").
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
-from blocks.oscillator import check_on_circle
-
+from .declare import param
 from .design import SettleTimes, alt_settle_factor, choose_T, delta_phase, settle_times
+from .validate import (MAX_CONDITION, MIN_STEPS_PER_DITHER_PERIOD, TIME_SCALE_RATIO, Rebuildable,
+                       amplitude, check_dt, check_time_scales, circle, finite, nonnegative, positive,
+                       scalar_start)
 
-#: minimum RK4 steps per dither period 2 pi / omega (dt check); see README.md, "Validation"
-MIN_STEPS_PER_DITHER_PERIOD = 20
-#: 2 pi / omega <= TIME_SCALE_RATIO * (D if D > 0 else T)
-TIME_SCALE_RATIO = 0.1
-#: a matrix start (Gamma0, H_hat0) with condition number above this is singular
-MAX_CONDITION = 1e12
+__all__ = ["ScalarKHV", "ScalarExp", "AltKHV", "IntegratorDemo", "MapPlant", "PhaseStarts",
+           "Rebuildable", "check_dt", "check_time_scales", "finite", "positive", "nonnegative",
+           "amplitude", "circle", "scalar_start", "MAX_CONDITION", "MIN_STEPS_PER_DITHER_PERIOD",
+           "TIME_SCALE_RATIO"]
 
-
-# --- small validators (shared with params_multivar) ------------------------------
-def finite(name, v) -> float:
-    """A finite scalar (rejects vectors with the number of entries found)."""
-    try:
-        arr = np.asarray(v, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} = {v!r} must be a number") from None
-    if arr.size != 1:
-        raise ValueError(f"{name} = {np.ravel(arr).tolist()} must be a single number "
-                         f"(got {arr.size} values)")
-    v = float(arr.ravel()[0])
-    if not math.isfinite(v):
-        raise ValueError(f"{name} = {v!r} must be finite")
-    return v
-
-
-def positive(name, v) -> float:
-    v = finite(name, v)
-    if v <= 0:
-        raise ValueError(f"{name} = {v!r} must be > 0")
-    return v
-
-
-def nonnegative(name, v) -> float:
-    v = finite(name, v)
-    if v < 0:
-        raise ValueError(f"{name} = {v!r} must be >= 0")
-    return v
-
-
-def amplitude(name, v) -> float:
-    """Dither amplitude: 0 < a < 1 ([eq:dither_signal_as_tiago_S]: 'where 0 < a < 1')."""
-    v = finite(name, v)
-    if not 0 < v < 1:
-        raise ValueError(f"{name} = {v!r} must satisfy 0 < {name} < 1 "
-                         "(the paper's dither amplitude bound)")
-    return v
-
-
-def circle(name, v) -> tuple:
-    return tuple(float(s) for s in check_on_circle(name, v))
-
-
-def scalar_start(Gamma0, H_hat0, default_Gamma0: float) -> tuple[float, float]:
-    """Resolve (Gamma0, H_hat0) with Gamma0 = 1/H_hat0; H_hat0 must be nonzero and finite."""
-    if H_hat0 is not None:
-        H = finite("H_hat0", H_hat0)
-        if H == 0:
-            raise ValueError("H_hat0 = 0.0 must be nonzero (Gamma(0) = 1/H_hat(0) must exist)")
-        G = 1.0 / H
-        if Gamma0 is not None and abs(finite("Gamma0", Gamma0) * H - 1.0) > 1e-9:
-            raise ValueError(f"Gamma0 = {Gamma0!r} and H_hat0 = {H_hat0!r} disagree: "
-                             f"Gamma0 must be 1/H_hat0 = {G!r} (give only one of them)")
-        return G, H
-    G = finite("Gamma0", default_Gamma0 if Gamma0 is None else Gamma0)
-    if G == 0:
-        raise ValueError("Gamma0 = 0.0 must be nonzero (H_hat(0) = 1/Gamma0 must exist)")
-    H = 1.0 / G
-    if H == 0 or not math.isfinite(H):
-        raise ValueError(f"Gamma0 = {G!r} gives H_hat(0) = 1/Gamma0 = {H!r}, which must be "
-                         "finite and nonzero")
-    return G, H
-
-
-def check_time_scales(omega_min: float, D: float, T: float):
-    """2 pi/omega << D < T (D > 0) or << T (D = 0), as 2 pi/omega <= TIME_SCALE_RATIO * (D or T)."""
-    period = 2 * math.pi / omega_min
-    slow = D if D > 0 else T
-    if period > TIME_SCALE_RATIO * slow:
-        which = "D" if D > 0 else "T"
-        raise ValueError(
-            f"omega = {omega_min!r} is too low for the time-scale ordering 2 pi/omega << D < T: "
-            f"2 pi/omega = {period:.4g} s must be <= {TIME_SCALE_RATIO:g} * {which} = "
-            f"{TIME_SCALE_RATIO * slow:.4g} s (omega >= {2 * math.pi / (TIME_SCALE_RATIO * slow):.4g})")
-
-
-def check_dt(dt: float, omega_max: float | None, delays: dict) -> float:
-    """dt > 0, at least MIN_STEPS_PER_DITHER_PERIOD steps per dither period, delays >= dt."""
-    dt = float(dt)
-    if not math.isfinite(dt) or dt <= 0:
-        raise ValueError(f"dt = {dt!r} must be a finite number > 0")
-    if omega_max is not None:
-        limit = 2 * math.pi / omega_max / MIN_STEPS_PER_DITHER_PERIOD
-        if dt > limit * (1 + 1e-12):
-            raise ValueError(
-                f"dt = {dt!r} is too coarse to resolve the dither: it must be <= (2 pi/omega)/"
-                f"{MIN_STEPS_PER_DITHER_PERIOD} = {limit:.4g} s (omega = {omega_max:g} rad/s, "
-                f"at least {MIN_STEPS_PER_DITHER_PERIOD} steps per dither period)")
-    for name, tau in delays.items():
-        if 0 < tau < dt * (1 - 1e-12):
-            raise ValueError(f"dt = {dt!r} is longer than the delay {name} = {tau!r}: "
-                             f"every delay must be >= dt")
-    return dt
-
-
-class Rebuildable:
-    """Keeps the values a parameter set was given, so that a changed copy re-derives
-    everything (T, Gamma0 / H_hat0, ...). Use ``p.with_changes(T_star=45)``, not
-    ``dataclasses.replace`` (which would carry the derived T and Hessian start along)."""
-
-    def _capture(self):
-        self._given = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init}
-
-    def with_changes(self, **changes):
-        unknown = [k for k in changes if k not in self._given]
-        if unknown:
-            raise ValueError(f"unknown parameter {unknown[0]!r} for {type(self).__name__}; "
-                             f"accepted: {', '.join(self._given)}")
-        return type(self)(**{**self._given, **changes})
-
+C = "controller"
+_PHASE = "on the unit circle: s1^2 + s2^2 = 1"
 
 class PhaseStarts:
     """The oscillator starts zeta0, xi0 of a KHV parameter set and what follows from them."""
@@ -180,20 +61,29 @@ class ScalarKHV(PhaseStarts, Rebuildable):
     T is derived with choose_T from T_star, D and the oscillator phases unless given.
     Give the Hessian start either as Gamma0 or as H_hat0 = 1/Gamma0.
     """
-    T_star: float = 40.0
-    D: float = 5.0
-    a: float = 0.5
-    omega: float = 1000.0
-    zeta0: tuple = (0.0, 1.0)
-    xi0: tuple = (0.0, 1.0)
-    theta0: float = -5.0
-    z0: float = 0.1
-    Gamma0: float | None = None
-    y_star: float = 5.0
-    theta_star: float = 2.0
-    H_star: float = -0.8
-    T: float | None = None
-    H_hat0: float | None = None
+    T_star: float = param(40.0, unit="s", fmu=C,
+                          doc="prescribed convergence time T* (T = (2D + T*)/(4 - delta_zeta + c))",
+                          bounds="> (2 - delta_zeta + c) D")
+    D: float = param(5.0, unit="s", fmu=C, bounds=">= 0",
+                     doc="known map delay D (dither phase advance and theta_hat(t - D))")
+    a: float = param(0.5, fmu=C, bounds="0 < a < 1", doc="dither amplitude a")
+    omega: float = param(1000.0, unit="rad/s", fmu=C, doc="dither frequency omega",
+                         bounds="2 pi/omega <= 0.1 D (0.1 T when D = 0)")
+    zeta0: tuple = param((0.0, 1.0), kind="phase", fmu=C, bounds=_PHASE,
+                         doc="initial state of the T-oscillator zeta")
+    xi0: tuple = param((0.0, 1.0), kind="phase", fmu=C, bounds=_PHASE,
+                       doc="initial state of the 2T-oscillator xi")
+    theta0: float = param(-5.0, fmu=C, doc="theta_hat on the initial interval [-2T, 0]")
+    z0: float = param(0.1, unit="1/s", fmu=C, doc="z on the initial interval [-2T, 0]")
+    Gamma0: float | None = param(None, fmu=C, optional=True, bounds="!= 0", default_doc="-0.9",
+                                 doc="Gamma on [-2T, 0] (H_hat = 1/Gamma0 there)")
+    y_star: float = param(5.0, doc="extremum value y* of the map")
+    theta_star: float = param(2.0, doc="optimiser theta* of the map")
+    H_star: float = param(-0.8, bounds="!= 0 (< 0: a maximum)", doc="Hessian H* of the map")
+    T: float | None = param(None, unit="s", optional=True, bounds="> D", default_doc="from T_star",
+                            doc="period T of the pulse gains (derived from T_star unless given)")
+    H_hat0: float | None = param(None, optional=True, bounds="!= 0", default_doc="1/Gamma0",
+                                 doc="H_hat on [-2T, 0]: the Hessian start instead of Gamma0")
 
     def __post_init__(self):
         self._capture()
@@ -218,19 +108,23 @@ class ScalarKHV(PhaseStarts, Rebuildable):
 class ScalarExp(Rebuildable):
     """Exponential delay-compensated Newton ES [eq:Newton_ES_static_maps*V2]; defaults: the
     paper's comparison (same map and start as ScalarKHV, w_r = 0.02, c = 0.1, K = 0.05)."""
-    D: float = 5.0
-    a: float = 0.5
-    omega: float = 1000.0
-    theta0: float = -5.0
-    z0: float = 0.1
-    Gamma0: float | None = None
-    y_star: float = 5.0
-    theta_star: float = 2.0
-    H_star: float = -0.8
-    c: float = 0.1
-    K: float = 0.05
-    w_r: float = 0.02
-    H_hat0: float | None = None
+    D: float = param(5.0, unit="s", fmu=C, bounds=">= 0",
+                     doc="known map delay D (predictor term and dither phase advance)")
+    a: float = param(0.5, fmu=C, bounds="0 < a < 1", doc="dither amplitude a")
+    omega: float = param(1000.0, unit="rad/s", fmu=C, doc="dither frequency omega",
+                         bounds="2 pi/omega <= 0.1 D (when D > 0)")
+    theta0: float = param(-5.0, fmu=C, doc="theta_hat on the initial interval [-D, 0]")
+    z0: float = param(0.1, unit="1/s", fmu=C, doc="initial z")
+    Gamma0: float | None = param(None, fmu=C, optional=True, bounds="!= 0", default_doc="-0.9",
+                                 doc="initial Gamma (estimate of 1/H*)")
+    y_star: float = param(5.0, doc="extremum value y* of the map")
+    theta_star: float = param(2.0, doc="optimiser theta* of the map")
+    H_star: float = param(-0.8, bounds="!= 0 (< 0: a maximum)", doc="Hessian H* of the map")
+    c: float = param(0.1, unit="1/s", fmu=C, bounds="c > K > 0", doc="z-filter gain c")
+    K: float = param(0.05, unit="1/s", fmu=C, bounds="0 < K < c", doc="Newton gain K")
+    w_r: float = param(0.02, unit="1/s", fmu=C, bounds="> 0", doc="Riccati filter gain w_r")
+    H_hat0: float | None = param(None, optional=True, bounds="!= 0", default_doc="1/Gamma0",
+                                 doc="initial H_hat: the Hessian start instead of Gamma0")
 
     def __post_init__(self):
         self._capture()
@@ -257,19 +151,27 @@ class AltKHV(Rebuildable):
     D > 0: the map delay is used, T = D and T_star = m D.
     xi0 is the start of the oscillator of K_4T.
     """
-    T_star: float | None = None
-    D: float = 0.0
-    a: float = 0.5
-    omega: float = 1000.0
-    zeta0: tuple = (0.0, 1.0)
-    xi0: tuple = (0.0, 1.0)
-    theta0: float = -5.0
-    Gamma0: float | None = None
-    y_star: float = 5.0
-    theta_star: float = 2.0
-    H_star: float = -0.8
-    T: float | None = None
-    H_hat0: float | None = None
+    T_star: float | None = param(None, unit="s", optional=True, default_doc="m T",
+                                 bounds="= m T (m = 10 for zero phases); = m D when D > 0",
+                                 doc="prescribed convergence time T*")
+    D: float = param(0.0, unit="s", bounds=">= 0", doc="map delay D (D > 0: T = D)")
+    a: float = param(0.5, bounds="0 < a < 1", doc="dither amplitude a")
+    omega: float = param(1000.0, unit="rad/s", doc="dither frequency omega",
+                         bounds="2 pi/omega <= 0.1 D (0.1 T when D = 0)")
+    zeta0: tuple = param((0.0, 1.0), kind="phase", bounds=_PHASE,
+                         doc="initial state of the T-oscillator zeta")
+    xi0: tuple = param((0.0, 1.0), kind="phase", bounds=_PHASE,
+                       doc="initial state of the oscillator of K_4T")
+    theta0: float = param(-5.0, doc="theta_hat on the initial interval")
+    Gamma0: float | None = param(None, optional=True, bounds="!= 0", default_doc="-0.9",
+                                 doc="Gamma on the initial interval (1/H_hat0)")
+    y_star: float = param(5.0, doc="extremum value y* of the map")
+    theta_star: float = param(2.0, doc="optimiser theta* of the map")
+    H_star: float = param(-0.8, bounds="!= 0 (< 0: a maximum)", doc="Hessian H* of the map")
+    T: float | None = param(None, unit="s", optional=True, bounds="> 0; = D when D > 0",
+                            default_doc="5 (D = 0), D (D > 0)", doc="period T of the pulse gains")
+    H_hat0: float | None = param(None, optional=True, bounds="!= 0", default_doc="1/Gamma0",
+                                 doc="H_hat on the initial interval: instead of Gamma0")
 
     def __post_init__(self):
         self._capture()
@@ -315,11 +217,11 @@ class IntegratorDemo(Rebuildable):
     Figure 1: v = 0 (dead-beat at 2T - delta_zeta T); Figure 2: v = 1, t_v = 1 s
     (dead-beat at 2T - delta_zeta T + 2T ceil((t_v + delta_zeta T) / 2T) = 4 s).
     """
-    T: float = 1.0
-    x0: float = -1.0
-    zeta0: tuple = (0.0, 1.0)
-    v: float = 0.0
-    t_v: float = 1.0
+    T: float = param(1.0, unit="s", bounds="> 0", doc="period T of the pulse gain K_T")
+    x0: float = param(-1.0, doc="x on the initial interval [-T, 0]")
+    zeta0: tuple = param((0.0, 1.0), kind="phase", bounds=_PHASE, doc="initial oscillator state")
+    v: float = param(0.0, doc="input disturbance v(t) = v for t < t_v")
+    t_v: float = param(1.0, unit="s", bounds="> 0", doc="time at which the disturbance vanishes")
 
     def __post_init__(self):
         self._capture()
@@ -336,3 +238,27 @@ class IntegratorDemo(Rebuildable):
 
     def check_dt(self, dt):
         return check_dt(dt, None, {"T": self.T})
+
+
+# --- the map as a plant (the plant FMUs) ----------------------------------------------
+P = "plant"
+
+
+@dataclass
+class MapPlant(Rebuildable):
+    """The paper's scalar map with output delay, y(t) = y* + H*/2 (theta(t - D) - theta*)^2."""
+    D: float = param(5.0, unit="s", fmu=P, bounds=">= 0", doc="output delay D: y(t) = Q(theta(t - D))")
+    y_star: float = param(5.0, fmu=P, doc="extremum value y*")
+    theta_star: float = param(2.0, fmu=P, doc="optimiser theta*")
+    H_star: float = param(-0.8, fmu=P, doc="Hessian H* of Q(theta) = y* + H*/2 (theta - theta*)^2")
+    theta_history: float = param(-5.0, fmu=P,
+                                 doc="input theta assumed on [-D, 0) (the native closed loop uses theta0)")
+
+    def __post_init__(self):
+        self._capture()
+        self.D = nonnegative("D", self.D)
+        for name in ("y_star", "theta_star", "H_star", "theta_history"):
+            setattr(self, name, finite(name, getattr(self, name)))
+
+    def check_dt(self, dt):
+        return check_dt(dt, None, {"D": self.D})

@@ -1,10 +1,12 @@
 """Parameter sets of the multivariable (delay-free) examples, validated on construction.
 
-Defaults: the paper's example (SPEC section 8) with dither frequencies 500 and
-700 rad/s (omega = 10 times the paper's multipliers 50 and 70); omega = 1 is the
-paper's literal reading (50 and 70 rad/s). n is the length of theta_star; every
-other vector or matrix must agree with it. Matrices may be given as an n x n
-array, as n*n numbers row-major, or as n numbers (the diagonal).
+Defaults: the paper's example (docs/theory.md, "The paper's numerical examples")
+with dither frequencies 500 and 700 rad/s (omega = 10 times the paper's
+multipliers 50 and 70); omega = 1 is the paper's literal reading (50 and 70
+rad/s). n is the length of theta_star; every other vector or matrix must agree
+with it, and those not given follow n (``example(n)``: the paper's n = 2 values,
+repeated blockwise). Matrices may be given as an n x n array, as n*n numbers
+row-major, or as n numbers (the diagonal).
 """
 from __future__ import annotations
 
@@ -12,9 +14,30 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .declare import param
 from .design import choose_T, dither_frequencies
-from .params import (MAX_CONDITION, PhaseStarts, Rebuildable, check_dt, check_time_scales, circle,
-                     finite, positive)
+from .params import PhaseStarts
+from .validate import (MAX_CONDITION, Rebuildable, check_dt, check_time_scales, circle, finite,
+                       nonnegative, positive)
+
+
+def example(n: int) -> dict:
+    """The paper's multivariable example for n = 2; for other n the same pattern, blockwise:
+    H* of 2 x 2 blocks ((-2, -2), (-2, -4)) (and -2 for an odd last one), theta* = (0, 1, 0, ...),
+    theta0 = theta* + (-1, 1, -1, ...), Gamma0 = -diag(0.01, 0.005, 0.01, ...)."""
+    n = int(n)
+    if n < 1:
+        raise ValueError(f"dim = {n!r} must be >= 1")
+    H = np.zeros((n, n))
+    for k in range(0, n - 1, 2):
+        H[k:k + 2, k:k + 2] = [[-2.0, -2.0], [-2.0, -4.0]]
+    if n % 2:
+        H[n - 1, n - 1] = -2.0
+    theta_star = np.array([float(i % 2) for i in range(n)])
+    return {"theta_star": theta_star, "H_star": H, "y_star": 1.0,
+            "theta0": theta_star + np.array([-1.0 if i % 2 == 0 else 1.0 for i in range(n)]),
+            "Gamma0": -np.diag([0.01 if i % 2 == 0 else 0.005 for i in range(n)]),
+            "z0": np.zeros(n)}
 
 
 def vector(name: str, v, n: int, broadcast: bool = False) -> np.ndarray:
@@ -79,28 +102,31 @@ def matrix_start(Gamma0, H_hat0, n: int, default) -> tuple[np.ndarray, np.ndarra
     return G, np.linalg.inv(G)
 
 
-def _common(p, default_Gamma0):
+def _common(p):
     p.theta_star = np.asarray(p.theta_star, dtype=float).ravel()
     n = p.theta_star.size
     if n < 1:
         raise ValueError("theta_star must have at least one entry")
+    ex = example(n)
     p.theta_star = vector("theta_star", p.theta_star, n)
-    p.H_star = symmetric("H_star", matrix("H_star", p.H_star, n))
+    p.H_star = symmetric("H_star", matrix("H_star", ex["H_star"] if p.H_star is None else p.H_star, n))
     nonsingular("H_star", p.H_star)
     p.y_star = finite("y_star", p.y_star)
-    p.theta0 = vector("theta0", p.theta0, n)
-    p.z0 = vector("z0", p.z0, n, broadcast=True)
+    p.theta0 = vector("theta0", ex["theta0"] if p.theta0 is None else p.theta0, n)
+    p.z0 = vector("z0", ex["z0"] if p.z0 is None else p.z0, n, broadcast=True)
     p.a = vector("a", p.a, n, broadcast=True)
     for i, ai in enumerate(p.a):
         if ai <= 0:
             raise ValueError(f"a = {p.a.tolist()} must be > 0 (channel {i + 1} is {float(ai)!r})")
     p.omega = positive("omega", p.omega)
-    p.Gamma0, p.H_hat0 = matrix_start(p.Gamma0, p.H_hat0, n, default_Gamma0)
+    p.Gamma0, p.H_hat0 = matrix_start(p.Gamma0, p.H_hat0, n, ex["Gamma0"])
     p.frequencies = dither_frequencies(n, p.omega)
     return n
 
 
-_PAPER_GAMMA0 = -np.diag([0.01, 0.005])
+C = "controller"
+_FOLLOWS = "the paper's, repeated for n"
+_PHASE = "on the unit circle: s1^2 + s2^2 = 1"
 
 
 @dataclass
@@ -110,24 +136,37 @@ class MultivarKHV(PhaseStarts, Rebuildable):
     T = T*/(4 - delta_zeta + c) [eq:characteriation_T_for_D=0_MULTIVAR] unless given.
     Dither frequencies: dither_frequencies(n, omega) (n = 2: 50 omega, 70 omega).
     """
-    T_star: float = 30.0
-    a: object = 0.5
-    omega: float = 10.0
-    zeta0: tuple = (0.0, 1.0)
-    xi0: tuple = (0.0, 1.0)
-    theta0: object = (-1.0, 2.0)
-    z0: object = (0.0, 0.0)
-    Gamma0: object = None
-    y_star: float = 1.0
-    theta_star: object = (0.0, 1.0)
-    H_star: object = ((-2.0, -2.0), (-2.0, -4.0))
-    T: float | None = None
-    H_hat0: object = None
+    T_star: float = param(30.0, unit="s", fmu=C, bounds="> 0",
+                          doc="prescribed convergence time T* (T = T*/(4 - delta_zeta + c))")
+    a: object = param(0.5, kind="vector", fmu=C, bounds="> 0 per channel",
+                      doc="dither amplitude of each channel (one number: all channels)")
+    omega: float = param(10.0, unit="rad/s", fmu=C, bounds="2 pi/omega_1 <= 0.1 T",
+                         doc="base dither frequency; channel i runs at omega_i' omega "
+                             "(n = 2: 50 omega, 70 omega)")
+    zeta0: tuple = param((0.0, 1.0), kind="phase", fmu=C, bounds=_PHASE,
+                         doc="initial state of the T-oscillator zeta")
+    xi0: tuple = param((0.0, 1.0), kind="phase", fmu=C, bounds=_PHASE,
+                       doc="initial state of the 2T-oscillator xi")
+    theta0: object = param(None, kind="vector", fmu=C, optional=True,
+                           default_doc="-1,2 (" + _FOLLOWS + ")", doc="theta_hat on [-2T, 0]")
+    z0: object = param(None, kind="vector", unit="1/s", fmu=C, optional=True,
+                       default_doc="0,0 (zeros(n))", doc="z on [-2T, 0]")
+    Gamma0: object = param(None, kind="matrix", fmu=C, optional=True, bounds="invertible",
+                           default_doc="-diag(0.01, 0.005) (" + _FOLLOWS + ")",
+                           doc="Gamma on [-2T, 0] (H_hat = inv(Gamma0) there)")
+    y_star: float = param(1.0, doc="extremum value y* of the map")
+    theta_star: object = param((0.0, 1.0), kind="vector", doc="optimiser theta* of the map (sets n)")
+    H_star: object = param(None, kind="matrix", optional=True, bounds="symmetric, invertible",
+                           default_doc="-2,-2; -2,-4 (" + _FOLLOWS + ")", doc="Hessian H* of the map")
+    T: float | None = param(None, unit="s", optional=True, bounds="> 0", default_doc="from T_star",
+                            doc="period T of the pulse gains (derived from T_star unless given)")
+    H_hat0: object = param(None, kind="matrix", optional=True, bounds="invertible",
+                           default_doc="inv(Gamma0)", doc="H_hat on [-2T, 0]: instead of Gamma0")
     frequencies: np.ndarray = field(init=False, repr=False, default=None)
 
     def __post_init__(self):
         self._capture()
-        self.n = _common(self, _PAPER_GAMMA0)
+        self.n = _common(self)
         self.T_star = positive("T_star", self.T_star)
         self.zeta0 = circle("zeta0", self.zeta0)
         self.xi0 = circle("xi0", self.xi0)
@@ -145,25 +184,35 @@ class MultivarExp(Rebuildable):
     """Multivariable exponential Newton ES baseline, delay-free (SPEC section 6):
     z' = -c (z + K Gamma M y) per channel, Gamma' = w_r Gamma - w_r Gamma N y Gamma.
     Paper's tuning: w_r = 0.1, c_1 = c_2 = 20, K = diag(1, 1)."""
-    a: object = 0.5
-    omega: float = 10.0
-    theta0: object = (-1.0, 2.0)
-    z0: object = (0.0, 0.0)
-    Gamma0: object = None
-    y_star: float = 1.0
-    theta_star: object = (0.0, 1.0)
-    H_star: object = ((-2.0, -2.0), (-2.0, -4.0))
-    c: object = 20.0
-    K: object = 1.0
-    w_r: float = 0.1
-    H_hat0: object = None
+    a: object = param(0.5, kind="vector", bounds="> 0 per channel",
+                      doc="dither amplitude of each channel (one number: all channels)")
+    omega: float = param(10.0, unit="rad/s", bounds="> 0",
+                         doc="base dither frequency (channel i at omega_i' omega)")
+    theta0: object = param(None, kind="vector", optional=True,
+                           default_doc="-1,2 (" + _FOLLOWS + ")", doc="initial theta_hat")
+    z0: object = param(None, kind="vector", unit="1/s", optional=True,
+                       default_doc="0,0 (zeros(n))", doc="initial z")
+    Gamma0: object = param(None, kind="matrix", optional=True, bounds="invertible",
+                           default_doc="-diag(0.01, 0.005) (" + _FOLLOWS + ")",
+                           doc="initial Gamma (estimate of inv(H*))")
+    y_star: float = param(1.0, doc="extremum value y* of the map")
+    theta_star: object = param((0.0, 1.0), kind="vector", doc="optimiser theta* of the map (sets n)")
+    H_star: object = param(None, kind="matrix", optional=True, bounds="symmetric, invertible",
+                           default_doc="-2,-2; -2,-4 (" + _FOLLOWS + ")", doc="Hessian H* of the map")
+    c: object = param(20.0, kind="vector", unit="1/s", bounds="> largest eigenvalue of K",
+                      doc="z-filter gain of each channel")
+    K: object = param(1.0, kind="matrix", unit="1/s", bounds="positive definite",
+                      doc="Newton gain matrix (one number: that times the identity)")
+    w_r: float = param(0.1, unit="1/s", bounds="> 0", doc="Riccati filter gain w_r")
+    H_hat0: object = param(None, kind="matrix", optional=True, bounds="invertible",
+                           default_doc="inv(Gamma0)", doc="initial H_hat: instead of Gamma0")
     frequencies: np.ndarray = field(init=False, repr=False, default=None)
 
     D = 0.0
 
     def __post_init__(self):
         self._capture()
-        n = self.n = _common(self, _PAPER_GAMMA0)
+        n = self.n = _common(self)
         self.c = vector("c", self.c, n, broadcast=True)
         K = np.asarray(self.K, dtype=float)
         self.K = np.eye(n) * finite("K", K) if K.size == 1 else matrix("K", K, n)
@@ -182,3 +231,37 @@ class MultivarExp(Rebuildable):
 
     def check_dt(self, dt):
         return check_dt(dt, float(self.frequencies.max()), {})
+
+
+P = "plant"
+
+
+@dataclass
+class MultivarMapPlant(Rebuildable):
+    """The quadratic map of n inputs with output delay D,
+    y(t) = y* + 1/2 (theta(t - D) - theta*)^T H* (theta(t - D) - theta*); n = len(theta_star)."""
+    D: float = param(0.0, unit="s", fmu=P, bounds=">= 0",
+                     doc="output delay D: y(t) = Q(theta(t - D)) (the paper's example is delay-free)")
+    y_star: float = param(1.0, fmu=P, doc="extremum value y*")
+    theta_star: object = param((0.0, 1.0), kind="vector", fmu=P, doc="optimiser theta* (sets n)")
+    H_star: object = param(None, kind="matrix", fmu=P, optional=True, bounds="symmetric",
+                           default_doc="-2,-2; -2,-4 (" + _FOLLOWS + ")",
+                           doc="symmetric Hessian H* of Q = y* + 1/2 (theta - theta*)^T H* (theta - theta*)")
+    theta_history: object = param(None, kind="vector", fmu=P, optional=True,
+                                  default_doc="-1,2 (" + _FOLLOWS + ")",
+                                  doc="input theta assumed on [-D, 0) (used when D > 0)")
+
+    def __post_init__(self):
+        self._capture()
+        n = self.n = np.asarray(self.theta_star, dtype=float).size
+        ex = example(n)
+        self.D = nonnegative("D", self.D)
+        self.y_star = finite("y_star", self.y_star)
+        self.theta_star = vector("theta_star", self.theta_star, n)
+        self.H_star = symmetric("H_star", matrix("H_star", ex["H_star"] if self.H_star is None
+                                                 else self.H_star, n))
+        self.theta_history = vector("theta_history", ex["theta0"] if self.theta_history is None
+                                    else self.theta_history, n)
+
+    def check_dt(self, dt):
+        return check_dt(dt, None, {"D": self.D})

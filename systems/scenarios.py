@@ -2,21 +2,23 @@
 
     sc = SCENARIOS["scalar"]
     p = sc.make_params(T_star=45.0)            # validated parameter set
-    run = simulate(sc, p)                      # defaults: sc.t_end, sc.dt, sc.record_every
-    write_csv("scalar.csv", run.t, run.columns)
+    res = simulate(sc, p)                      # defaults: sc.t_end, sc.dt, sc.record_every
+    res.to_csv("scalar.csv"); print(res.summary())
 
 Every scenario's diagram exports the signals listed in ``columns``, in CSV order.
+This registry is the only list of scenarios: the command line, the docs and
+the tests read it.
 """
 from __future__ import annotations
 
-import dataclasses
 import math
+import time
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
-from blocks import Simulator
+from blocks import Result, Simulator
 
 from .averaged import averaged_exp, averaged_khv
 from .exp_multivar import exp_multivar_closed_loop
@@ -26,6 +28,7 @@ from .khv_alternative import alt_closed_loop
 from .khv_multivar import multivar_closed_loop
 from .khv_scalar import closed_loop
 from .params import AltKHV, IntegratorDemo, ScalarExp, ScalarKHV
+from .declare import declared
 from .params_multivar import MultivarExp, MultivarKHV
 
 LOOP_COLUMNS = ("theta_hat", "z", "Gamma", "H_hat", "y", "theta")
@@ -44,8 +47,12 @@ class Scenario:
     record_every: float = 0.01
     dither: bool = True          # False: no dither in the diagram (averaged systems), dt not tied to omega
 
+    def parameters(self) -> list:
+        """The declared parameters (systems.declare.Declared) of this scenario."""
+        return declared(self.params)
+
     def parameter_names(self) -> list[str]:
-        return [f.name for f in dataclasses.fields(self.params) if f.init]
+        return [d.name for d in self.parameters()]
 
     def make_params(self, **overrides):
         """A validated parameter set: the paper's defaults with ``overrides``."""
@@ -84,14 +91,6 @@ def get(name: str) -> Scenario:
         raise ValueError(f"unknown scenario {name!r}; one of: {', '.join(SCENARIOS)}") from None
 
 
-@dataclass
-class Run:
-    t: np.ndarray
-    columns: dict          # name -> (N,), (N, n) or (N, n, n)
-    params: object
-    dt: float
-
-
 def decimation(record_every: float, dt: float) -> int:
     """Grid steps between recorded rows (record_every rounded to a multiple of dt, >= 1)."""
     record_every = float(record_every)
@@ -100,14 +99,29 @@ def decimation(record_every: float, dt: float) -> int:
     return max(1, int(round(record_every / dt)))
 
 
+def settle_marks(p) -> dict:
+    """The prescribed times that a run with parameter set ``p`` meets (label -> time)."""
+    settle = getattr(p, "settle", None)
+    if settle is not None:
+        return {"Gamma, H_hat": settle.hessian, "theta_hat": settle.theta, "y": settle.output}
+    deadbeat = getattr(p, "deadbeat", None)
+    return {"x (dead-beat)": deadbeat} if deadbeat is not None else {}
+
+
+def design_values(p) -> dict:
+    """The derived design values worth printing (T and T*, where the algorithm has them)."""
+    return {k: float(getattr(p, k)) for k in ("T", "T_star") if getattr(p, k, None) is not None}
+
+
 def simulate(sc: Scenario, p, t_end: float | None = None, dt: float | None = None,
              record_every: float | None = None, progress: Callable | None = None,
-             chunks: int = 100) -> Run:
+             chunks: int = 100) -> Result:
     """Run scenario ``sc`` with parameters ``p`` (compiled kernel) and return the record.
 
     progress(t, t_end) is called after each of ``chunks`` grid-aligned pieces (the
     pieces give the same numbers as one call: a piece ends on the step grid).
     """
+    wall = time.perf_counter()
     t_end = sc.t_end if t_end is None else float(t_end)
     if not math.isfinite(t_end) or t_end <= 0:
         raise ValueError(f"t_end = {t_end!r} must be a finite number > 0")
@@ -130,20 +144,7 @@ def simulate(sc: Scenario, p, t_end: float | None = None, dt: float | None = Non
             progress(sim.t, t_end)
     from .guards import warn_guards
     warn_guards(sim, stacklevel=3)     # Gamma clamp events / a diverged state (a warning each)
-    t, cols = _concat(parts, record)
-    return Run(t, cols, p, dt)
-
-
-def _concat(parts, names):
-    """Join the pieces, dropping a row repeated at a piece boundary."""
-    ts, cols = [], {n: [] for n in names}
-    last = -math.inf
-    for res in parts:
-        keep = res.t > last
-        if not np.any(keep):
-            continue
-        ts.append(res.t[keep])
-        for n in names:
-            cols[n].append(res[n][keep])
-        last = res.t[keep][-1]
-    return np.concatenate(ts), {n: np.concatenate(v) for n, v in cols.items()}
+    meta = {"title": f"{sc.name}: {sc.description}", "scenario": sc.name, "params": p, "dt": dt,
+            "design": design_values(p), "settle": settle_marks(p),
+            "wall_s": time.perf_counter() - wall}
+    return Result.concat(parts, meta).select(record)

@@ -11,14 +11,13 @@ functions in the same order.
 """
 from __future__ import annotations
 
-from ..transport_delay import delay_commit, delay_read
-from ..diagram import EXT
+from ..flat import EXT
 from .cosim_kernel import cosim_prepare
 from .layout import I_KG, I_NEXT, N_IHEAD, T_DT, T_FRAC, T_NOW, T_REF, T_ZERO, Layout
 from .runtime import eval_inputs, record_row
 
 METHODS = ("rk4", "heun", "euler")
-INLINED = ("_delay_read", "_delay_commit", "_eval_inputs", "_record_row", "_cosim_prepare")
+INLINED = ("_eval_inputs", "_record_row", "_cosim_prepare")
 
 
 class _Views:
@@ -110,8 +109,7 @@ def generate(lay: Layout, method: str = "rk4"):
     """Return (source, functions) where functions maps global names to callables."""
     if method not in METHODS:
         raise ValueError(f"method = {method!r} must be one of {METHODS}")
-    funcs = {"_delay_read": delay_read, "_delay_commit": delay_commit,
-             "_eval_inputs": eval_inputs, "_record_row": record_row, "_cosim_prepare": cosim_prepare}
+    funcs = {"_eval_inputs": eval_inputs, "_record_row": record_row, "_cosim_prepare": cosim_prepare}
     alias: dict = {}
 
     def name_of(fn):
@@ -136,17 +134,18 @@ def generate(lay: Layout, method: str = "rk4"):
         sl, blk = lay.slots[path], lay.slots[path].block
         guard = "" if path in inner else "if full: "
         out.append(f"    # {path}: {type(blk).__name__}" + ("" if path in inner else " (step start only)"))
-        if blk.is_delay:
-            d = delay_index[path]
+        if path in lay.lines:
+            d, line = delay_index[path], lay.lines[path]
+            tau = op + sl.p[0] + blk.param_offset(line.tau_param)
             out.append(
-                f"    {guard}_delay_read(F, {odb} + I[{N_IHEAD + 2 * d}], I[{N_IHEAD + 2 * d + 1}], "
-                f"{sl.outs[0][1]}, newest, t - F[{op + sl.p[0]}], t0, dt, {Vo(os_, sl.outs[0])})")
+                f"    {guard}{name_of(line.read)}(F, {odb} + I[{N_IHEAD + 2 * d}], I[{N_IHEAD + 2 * d + 1}], "
+                f"{sl.outs[0][1]}, newest, t - F[{tau}], t0, dt, {Vo(os_, sl.outs[0])})")
             continue
         args = ["t", Vo(ox, sl.x), Vo(op, sl.p)] + [Vo(os_, s) for s in sl.ins] + [Vo(os_, s) for s in sl.outs]
-        args += [name_of(f) for f in getattr(blk, "extra_funcs", ())]
+        args += [name_of(f) for f in blk.extra_funcs]
         out.append(f"    {guard}{name_of(blk.output_fn)}({', '.join(args)})")
 
-    der, dx_params = [], []
+    der = []
     for j, path in enumerate(lay.dynamic):
         sl = lay.slots[path]
         args = ["t", Vd(ox, sl.x), Vd(op, sl.p)] + [Vd(os_, s) for s in sl.ins]
@@ -156,7 +155,7 @@ def generate(lay: Layout, method: str = "rk4"):
     commit = []
     for d, path in enumerate(lay.delays):
         sl = lay.slots[path]
-        commit.append(f"    _delay_commit(F, {odb} + I[{N_IHEAD + 2 * d}], I[{N_IHEAD + 2 * d + 1}], "
+        commit.append(f"    {name_of(lay.lines[path].commit)}(F, {odb} + I[{N_IHEAD + 2 * d}], I[{N_IHEAD + 2 * d + 1}], "
                       f"{sl.ins[0][1]}, k, dt, {Vc(os_, sl.ins[0])})")
     proj = [f"    {name_of(lay.slots[p].block.project_fn)}({Vp(ox, lay.slots[p].x)}, "
             f"{Vp(op, lay.slots[p].p)})" for p in lay.projected]

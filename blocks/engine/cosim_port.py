@@ -88,8 +88,8 @@ class PortHistory:
 class CoSimPort:
     """The co-simulation step of a ``Simulator`` with one extrapolated input.
 
-    ``set_input(row)`` gives the sample u(t) of the next step (``buffer[C_U:]``
-    may be written directly); ``step(t, h)`` then does what
+    ``set_input(row)`` gives the sample u(t) of the next step (or write the view
+    ``sample`` directly); ``step(t, h)`` then does what
 
         history.push(t, row)
         sim.set_inputs(coeffs={name: history.coeffs(h)})
@@ -115,6 +115,7 @@ class CoSimPort:
         C[C_SHORT] = sim.dt * (1.0 + 1e-9) if delay_only else -1.0
         C[C_TOL] = 1e-3 * sim.dt                   # the tolerance of Simulator.advance
         self.history = PortHistory(C, w, mode)
+        self.sample = C[C_U:C_U + w]               # the next step's input sample (a view)
         self._cosim = sim.module.cosim_step
         self._now = self.input._now
 

@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..base import size_of
-from ..diagram import EXT, DiagramError, Flat
+from ..base import check_signatures, size_of
+from ..flat import EXT, DiagramError, Flat
 from .ordering import call_schedule
 
 # TF slots
@@ -57,7 +57,8 @@ class Layout:
     ext: dict = field(default_factory=dict)        # input name -> (offset, size)
     ext_order: list = field(default_factory=list)
     out: dict = field(default_factory=dict)        # output name -> (offset, size)
-    delays: list = field(default_factory=list)     # block paths with is_delay
+    delays: list = field(default_factory=list)     # block paths with a delay line
+    lines: dict = field(default_factory=dict)      # path -> DelayLine
     dynamic: list = field(default_factory=list)    # paths with states
     projected: list = field(default_factory=list)  # paths with project_fn
     recordings: list = field(default_factory=list)
@@ -157,19 +158,21 @@ def build_layout(flat: Flat) -> Layout:
         lay.slots[path] = BlockSlots(path, blk, (xo, nx), (po, npar), ins, outs)
         xo += nx
         po += npar
-        if blk.is_delay:
+        check_signatures(path, blk)
+        line = blk.delay_line()
+        if line is not None:
             lay.delays.append(path)
-        elif not blk.outputs and not blk.inputs:
-            pass
+            lay.lines[path] = line
         if nx:
             if blk.derivative_fn is None:
                 raise DiagramError(f"block {path!r} has states but no derivative function")
             lay.dynamic.append(path)
         if blk.project_fn is not None:
             lay.projected.append(path)
-        if getattr(blk, "records", False):
-            lay.recordings.append(Recording([f"{path}.{p}" if blk.prefix else p for p in blk.inputs],
-                                            ins, int(blk.every), list(blk.inputs.values())))
+        rec = blk.recording(path)
+        if rec is not None:
+            names, every = rec
+            lay.recordings.append(Recording(list(names), ins, int(every), list(blk.inputs.values())))
     lay.nx, lay.np_ = xo, po
     for name, src in flat.outputs.items():
         lay.out[name] = sig[src]
@@ -178,16 +181,15 @@ def build_layout(flat: Flat) -> Layout:
 
 def initial_arrays(lay: Layout, t0: float, dt: float):
     """Fresh (F, I) with initial states, parameters and delay histories."""
-    from ..transport_delay import delay_capacity
-
     caps, widths = [], []
     for path in lay.delays:
-        blk = lay.slots[path].block
-        tau = float(blk.params["tau"])
+        blk, line = lay.slots[path].block, lay.lines[path]
+        tau = float(blk.params[line.tau_param])
         if tau < dt * (1 - 1e-12):
-            raise ValueError(f"TransportDelay {path!r}: tau = {tau!r} must be >= dt = {dt!r}")
-        caps.append(delay_capacity(tau, dt))
-        widths.append(blk.width)
+            raise ValueError(f"{type(blk).__name__} {path!r}: {line.tau_param} = {tau!r} must be "
+                             f">= dt = {dt!r}")
+        caps.append(line.capacity(dt))
+        widths.append(line.width)
     ndb = sum(2 * c * w for c, w in zip(caps, widths))
     F = np.zeros(lay.odb + ndb)
     I = np.zeros(lay.orec + 1, dtype=np.int64)   # recorders appended by recording_arrays
@@ -201,11 +203,11 @@ def initial_arrays(lay: Layout, t0: float, dt: float):
     F[lay.otf + T_REF] = t0
     off = 0
     for d, path in enumerate(lay.delays):
-        blk, cap, w = lay.slots[path].block, caps[d], widths[d]
+        cap, w = caps[d], widths[d]
         I[N_IHEAD + 2 * d] = off
         I[N_IHEAD + 2 * d + 1] = cap
         ks = np.arange(-(cap - 1), 0)
-        vals, ders = blk.history_samples(t0 + ks * dt, dt)
+        vals, ders = lay.lines[path].history(t0 + ks * dt, dt)
         slots = ks % cap
         base = lay.odb + off
         for col in range(w):

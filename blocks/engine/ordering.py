@@ -6,19 +6,7 @@ and integrators declare no feedthrough, which is what breaks feedback loops.
 """
 from __future__ import annotations
 
-from ..diagram import EXT, DiagramError, Flat
-
-
-def _node_deps(flat: Flat):
-    deps: dict[tuple[str, str], list] = {}
-    for path, blk in flat.blocks.items():
-        for out in blk.outputs:
-            srcs = []
-            for inp in blk.feeds(out):
-                src = flat.drives[(path, inp)]
-                srcs.append((src, (path, inp)))
-            deps[(path, out)] = srcs
-    return deps
+from ..flat import EXT, DiagramError, Flat, node_deps as _node_deps
 
 
 def _find_cycle(deps, remaining) -> list:
@@ -89,27 +77,3 @@ def call_schedule(flat: Flat) -> list[str]:
         if not calls or calls[-1] != path:
             calls.append(path)
     return calls
-
-
-def exported_feedthrough(flat: Flat) -> set[tuple[str, str]]:
-    """Pairs (exported input, exported output) joined by feedthrough edges."""
-    deps = _node_deps(flat)
-    memo: dict = {}
-
-    def reach(src) -> frozenset:
-        if src[0] == EXT:
-            return frozenset([src[1]])
-        if src in memo:
-            return memo[src]
-        memo[src] = frozenset()
-        acc = set()
-        for s, _ in deps.get(src, []):
-            acc |= reach(s)
-        memo[src] = frozenset(acc)
-        return memo[src]
-
-    pairs = set()
-    for out, src in flat.outputs.items():
-        for inp in reach(src):
-            pairs.add((inp, out))
-    return pairs

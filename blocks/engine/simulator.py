@@ -17,28 +17,11 @@ import math
 import numpy as np
 
 from ..diagram import Diagram, DiagramError
+from ..result import Result
 from .codegen import generate
 from .compiler import load_kernel
 from .layout import (I_KG, I_NEXT, N_IREC, T_FRAC, T_NOW, Recording, build_layout,
                      initial_arrays, recording_arrays)
-
-
-class Result:
-    """Recorded signals: ``res.t`` and ``res[name]`` (rows follow res.t)."""
-
-    def __init__(self, t, columns: dict, times: dict | None = None):
-        self.t = t
-        self.columns = columns
-        self.times = times or {}
-
-    def __getitem__(self, name):
-        return self.columns[name]
-
-    def __contains__(self, name):
-        return name in self.columns
-
-    def keys(self):
-        return self.columns.keys()
 
 
 class Simulator:
@@ -232,7 +215,7 @@ class Simulator:
             t_axis = times[named[0]]
         else:
             t_axis = np.array([self.t])
-        return Result(t_axis, columns, times)
+        return Result(t_axis, columns, {"dt": self.dt}, times)
 
     @property
     def grid_index(self) -> int:

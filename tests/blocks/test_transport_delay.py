@@ -134,7 +134,7 @@ def test_validation():
     with pytest.raises(ValueError, match="history"):
         TransportDelay(1.0, history=math.nan)
     blk = TransportDelay(1.0)
-    assert blk.feedthrough == set() and blk.is_delay
+    assert blk.feedthrough == set() and blk.delay_line() is not None
     d = Diagram("short")
     d.add("c", Constant(1.0))
     d.add("delay", TransportDelay(1e-3))

@@ -2,7 +2,7 @@
 
 One parametrised test; each case is tried, where the layer has the notion,
   * through the Python API: a ValueError whose message names the parameter;
-  * through ``ptes`` (in-process ``systems.cli.main``, plus a few real processes in
+  * through ``ptes`` (in-process ``fmu_build.cli.main``, plus a few real processes in
     ``test_cli_process``): a non-zero exit, the message names the parameter, no traceback;
   * through the FMU (fmpy, raw fmi2 calls): a failing status, a logged message naming
     the parameter, and the instance can still be freed.
@@ -28,7 +28,8 @@ import pytest
 
 from blocks import Constant, Diagram, Simulator, TransportDelay
 from blocks.engine.input_history import InputHistory
-from systems import cli, scenarios
+from fmu_build import cli
+from systems import scenarios
 from systems.khv_scalar import khv_controller
 from systems.params import IntegratorDemo, ScalarExp, ScalarKHV
 from systems.params_multivar import MultivarKHV
@@ -255,7 +256,7 @@ def _check_cosim_cli(case, fmus, env, tmp) -> list:
                     out.writestr(n, z.read(n))
     sub = {"{C}": fmus[C][0], "{P}": fmus[P][0], "{MISSING_SSP}": str(missing)}
     argv = [sub.get(a, a).replace("{TMP}", str(tmp)) for a in case.cli]
-    proc = subprocess.run([sys.executable, "-m", "systems.cli"] + argv + ["--quiet"],
+    proc = subprocess.run([sys.executable, "-m", "fmu_build.cli"] + argv + ["--quiet"],
                           capture_output=True, text=True, env=env, timeout=180)
     text = proc.stderr + proc.stdout
     problems = []
@@ -394,7 +395,7 @@ def test_bad_input(case, capsys, request):
 ], ids=["T_star", "H_star", "malformed_set", "dt"])
 def test_cli_process(argv, name, worker_env):
     """The real console entry point: exit status 2, one 'ptes: error:' line, no traceback."""
-    proc = subprocess.run([sys.executable, "-m", "systems.cli"] + argv + ["--quiet"],
+    proc = subprocess.run([sys.executable, "-m", "fmu_build.cli"] + argv + ["--quiet"],
                           capture_output=True, text=True, env=worker_env, timeout=120)
     assert proc.returncode == 2, proc.stderr
     assert "Traceback" not in proc.stderr and proc.stderr.startswith("ptes: error: ")

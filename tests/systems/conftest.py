@@ -8,45 +8,21 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from blocks import Simulator
+from blocks import Result, Simulator
 
 DT = 1e-4
 
 
-class Record:
-    """Concatenated pieces of one run: rec.t, rec[name]."""
-
-    def __init__(self, parts, params):
-        self.params = params
-        names = list(parts[0].keys())
-        ts, cols, last = [], {n: [] for n in names}, -np.inf
-        for res in parts:
-            keep = res.t > last
-            ts.append(res.t[keep])
-            for n in names:
-                cols[n].append(res[n][keep])
-            last = res.t[keep][-1]
-        self.t = np.concatenate(ts)
-        self.cols = {n: np.concatenate(v) for n, v in cols.items()}
-
-    def __getitem__(self, name):
-        return self.cols[name]
-
-    def between(self, name, a, b):
-        m = (self.t >= a) & (self.t <= b)
-        return self.t[m], self.cols[name][m]
-
-
 def run_pieces(diagram, params, pieces, record, dt=DT):
-    """pieces: [(t_stop, every)]; returns a Record."""
+    """pieces: [(t_stop, every)]; returns the joined Result (meta['params'] = params)."""
     sim = Simulator(diagram, dt)
     parts = [sim.simulate(t_stop, record=record, every=every) for t_stop, every in pieces]
-    return Record(parts, params)
+    return Result.concat(parts, {"params": params})
 
 
 @pytest.fixture(scope="session")
 def runner():
-    """run_pieces(diagram, params, [(t_stop, every)], record, dt=DT) -> Record."""
+    """run_pieces(diagram, params, [(t_stop, every)], record, dt=DT) -> Result."""
     return run_pieces
 
 

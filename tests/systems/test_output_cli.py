@@ -7,8 +7,9 @@ import sys
 import numpy as np
 import pytest
 
-from systems import cli
-from systems.output import column_names, read_csv, to_columns, write_csv
+from fmu_build import cli
+from systems import cli_tools
+from blocks.csv_layout import column_names, read_csv, to_columns, write_csv
 from systems.scenarios import SCENARIOS, get, simulate
 
 SCALAR = ["time", "theta_hat", "z", "Gamma", "H_hat", "y", "theta"]
@@ -45,7 +46,10 @@ def test_write_read_round_trip(tmp_path):
 
 
 def test_registry_covers_the_cli():
-    assert set(SCENARIOS) == set(cli.SCENARIO_NAMES) == set(HEADERS)
+    ap = cli.build_parser()
+    sub = next(a for a in ap._actions if a.__class__.__name__ == "_SubParsersAction")
+    choices = next(a for a in sub.choices["simulate"]._actions if a.dest == "scenario").choices
+    assert set(SCENARIOS) == set(choices) == set(HEADERS)
     with pytest.raises(ValueError, match="unknown scenario"):
         get("nope")
     with pytest.raises(ValueError, match="unknown parameter 'c' for scenario 'scalar'"):
@@ -115,24 +119,24 @@ def test_bad_input_exits_without_traceback(args, message, capsys):
 
 
 def test_bad_set_in_a_subprocess():
-    proc = subprocess.run([sys.executable, "-m", "systems.cli", "simulate", "multivar",
+    proc = subprocess.run([sys.executable, "-m", "fmu_build.cli", "simulate", "multivar",
                            "--set", "H_star=-2,-1,-2,-4"], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     assert "H_star" in proc.stderr and "symmetric" in proc.stderr
     assert "Traceback" not in proc.stderr
-    proc = subprocess.run([sys.executable, "-m", "systems.cli", "simulate", "nope"],
+    proc = subprocess.run([sys.executable, "-m", "fmu_build.cli", "simulate", "nope"],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and "invalid choice" in proc.stderr
 
 
 def test_progress_bar(capsys):
-    bar = cli.Progress("x", width=10)
+    bar = cli_tools.Progress("x", width=10)
     bar(5.0, 10.0)
     bar(10.0, 10.0)
     bar.close()
     err = capsys.readouterr().err
     assert "[##########]" in err and "100.0%" in err
-    assert cli.progress_wanted(quiet=True) is False
+    assert cli_tools.progress_wanted(quiet=True) is False
 
 
 def test_scenarios_listing(capsys):

@@ -1,4 +1,4 @@
-"""The CSV layout of every `ptes` result (shared with the co-simulation master).
+"""The CSV layout of every result (`Result.to_csv`: simulations, scenarios, co-simulations).
 
 One header row; the first column is ``time``; then one column per signal element:
 a scalar signal keeps its name (``theta_hat``), a vector signal gets 1-based

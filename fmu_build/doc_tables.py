@@ -1,0 +1,74 @@
+"""The generated part of docs/parameters.md: scenario parameters and FMU variables.
+
+    python -m fmu_build.doc_tables            # check: exit 1 and a diff when the page is stale
+    python -m fmu_build.doc_tables --write    # regenerate the page's generated block
+
+Both tables come from the parameter declarations (systems.declare) through the
+same code that builds the FMUs (fmu_build.models), so they cannot drift apart.
+"""
+from __future__ import annotations
+
+import difflib
+import sys
+from pathlib import Path
+
+from systems.param_docs import scenario_tables
+
+from . import models
+
+BEGIN = "<!-- BEGIN GENERATED: parameters -->"
+END = "<!-- END GENERATED: parameters -->"
+PAGE = Path(__file__).resolve().parent.parent / "docs" / "parameters.md"
+
+
+def _start(v) -> str:
+    if v.start is None:
+        return "-"
+    return v.start if isinstance(v.start, str) else f"{v.start:g}"
+
+
+def fmu_table(name: str) -> str:
+    spec = models.get_spec(name)
+    rows = [f"### `{name}` ({spec.role})", "", spec.description, "",
+            "| variable | causality | start | unit | description |", "| --- | --- | --- | --- | --- |"]
+    for v in spec.variables:
+        rows.append(f"| `{v.name}` | {v.causality} | {_start(v)} | {v.unit or '-'} | "
+                    f"{v.description.replace('|', '/')} |")
+    return "\n".join(rows)
+
+
+def render() -> str:
+    """The text between the markers."""
+    return "\n\n".join([
+        "## Scenario parameters (`ptes simulate SCENARIO --set NAME=VALUE`)",
+        scenario_tables(),
+        "## FMU variables (`ptes fmu build`; the `_n2` models as built with `--dim 2`)",
+        *[fmu_table(n) for n in models.model_names(2)],
+    ])
+
+
+def splice(page: str) -> str:
+    """The page with its generated block replaced by ``render()``."""
+    if BEGIN not in page or END not in page:
+        raise ValueError(f"{PAGE} lacks the markers {BEGIN} / {END}")
+    head, rest = page.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    return f"{head}{BEGIN}\n{render()}\n{END}{tail}"
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    old = PAGE.read_text()
+    new = splice(old)
+    if "--write" in argv:
+        PAGE.write_text(new)
+        return 0
+    if new != old:
+        sys.stdout.writelines(difflib.unified_diff(old.splitlines(True), new.splitlines(True),
+                                                   str(PAGE), "generated"))
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,28 @@
+"""docs/parameters.md is generated from the parameter declarations and matches them."""
+from __future__ import annotations
+
+from fmu_build import doc_tables, models
+from systems.declare import declared
+from systems.params import MapPlant, ScalarKHV
+
+
+def test_parameter_page_is_current():
+    page = doc_tables.PAGE.read_text()
+    assert doc_tables.splice(page) == page, "docs/parameters.md is stale: python -m fmu_build.doc_tables --write"
+
+
+def test_fmu_variables_come_from_the_declarations():
+    spec = models.get_spec("PTESController")
+    params = [v for v in spec.parameters if v.key not in ("dt", "input_mode")]
+    keys = list(dict.fromkeys(v.key for v in params))
+    assert keys == [d.name for d in declared(ScalarKHV, "controller")]
+    unit = {d.name: d.unit for d in declared(ScalarKHV)}
+    assert all(v.unit == unit[v.key] for v in params)
+    plant = models.get_spec("DelayedQuadraticMap")
+    assert [v.key for v in plant.parameters][:5] == [d.name for d in declared(MapPlant, "plant")]
+
+
+def test_every_scenario_parameter_is_documented():
+    text = doc_tables.render()
+    for d in declared(ScalarKHV):
+        assert f"| `{d.name}` |" in text
