@@ -1,4 +1,4 @@
-"""Error of the scalar KHV example against the RK4 step dt (README.md, "Reproducing the paper").
+"""Error of the scalar KHV example against the RK4 step dt (docs/algorithms.md section 6).
 
     python benchmarks/dt_sweep.py [--t-end 100] [--dts 5e-5,1e-4,2e-4,5e-4,1e-3]
 

@@ -1,9 +1,9 @@
-"""Claimed versus measured values of the paper's examples (README.md, "Reproducing the paper").
+"""Claimed versus measured values of the paper's examples (docs/algorithms.md section 5).
 
     python benchmarks/paper_claims.py [--dt 1e-4]
 
 Runs every scenario with its defaults (compiled kernels, RK4) and prints a Markdown
-table: the claim, the paper's / SPEC's value, the measured value.
+table: the claim, the paper's value, the measured value.
 """
 from __future__ import annotations
 
@@ -128,7 +128,7 @@ def main(argv=None) -> int:
             f"below 1e-9 from {settled_from(x.t, x['x'], 1e-9):.4f} s")
 
     print(f"dt = {dt:g} s, RK4, compiled kernels")
-    print("| claim | paper / SPEC | measured |")
+    print("| claim | paper | measured |")
     print("|---|---|---|")
     for claim, value, measured in rows:
         print(f"| {claim} | {value} | {measured} |")

@@ -3,7 +3,7 @@
     Gamma'(t) = w_r Gamma(t) - w_r Gamma(t) N(t) y(t) Gamma(t)
 
 [eq:Newton_ES_static_maps3V2] (scalar: w_r Gamma - w_r N y Gamma^2) and its n x n
-form of SPEC section 6. ``Ny`` is the Hessian estimate N(t) y(t); Gamma
+form of docs/theory.md section 6. ``Ny`` is the Hessian estimate N(t) y(t); Gamma
 converges exponentially (rate w_r) to the inverse Hessian. Output Gamma = state.
 """
 from __future__ import annotations

@@ -10,7 +10,7 @@ n x n matrix (the paper's multivariable tuning c_1 = c_2 = 20, K = diag(1, 1)):
     z_i' = -c_i ( z_i + [ K (Gamma M y + theta_hat - theta_hat(t - D)) ]_i ).
 
 With a delay-free map (D = 0) wire ``theta_D`` to theta_hat itself: the last
-two terms cancel, leaving z' = -c z - c K Gamma M y (SPEC section 6).
+two terms cancel, leaving z' = -c z - c K Gamma M y (docs/theory.md section 6).
 Output z = state (no direct feedthrough).
 """
 from __future__ import annotations

@@ -19,7 +19,7 @@ to end at t_end). At each t_k, with every FMU at t_k:
 
 So every FMU advances over [t_k, t_{k+1}] with inputs sampled at t_k, as in a
 Jacobi scheme; how an FMU continues its input over the step is its own business
-(this project's FMUs extrapolate, see README.md, "FMUs and co-simulation"). For the scalar
+(this project's FMUs extrapolate, see docs/engine.md section 9 and docs/fmu.md section 4). For the scalar
 KHV loop (no feedthrough at all) this is exactly fmpy's ``simulate_ssp`` order.
 
 Errors: unknown instances or variables, connections that are not

@@ -1,4 +1,4 @@
-"""Averaged error dynamics: KHV (SPEC 4) and the exponential baseline.
+"""Averaged error dynamics: KHV (docs/theory.md section 4) and the exponential baseline.
 
 KHV [eq:Newton_ES_static_maps*_prescribed-pointwise_error_averaged]:
     theta_av' = z_av

@@ -1,4 +1,4 @@
-"""Multivariable exponential Newton ES baseline, delay-free map (SPEC section 6).
+"""Multivariable exponential Newton ES baseline, delay-free map (docs/theory.md section 6).
 
     theta_hat' = z
     z_i'       = -c_i ( z_i + [K Gamma M y]_i )                 (D = 0 form of [eq:Newton_ES_static_maps2V2])

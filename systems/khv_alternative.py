@@ -5,7 +5,7 @@
     H_hat'(t)     = -K_4T(t) [H_hat(t - 4T) - N(t) y(t - T)]          [..._Hessian_pure_map_delay]
     theta         = theta_hat + S,  S(t) = a sin(omega (t + T))  (T in place of D)
 
-K_4T(t) = (2/(4T)) max{0, -chi_1 |chi_1|}, chi' = R(pi/(4T)) chi (SPEC 7). With zero
+K_4T(t) = (2/(4T)) max{0, -chi_1 |chi_1|}, chi' = R(pi/(4T)) chi (docs/theory.md section 7). With zero
 phases theta_av settles in 10T. Delay-free map (D = 0): the controller forms
 y(t - T) with a transport delay. Map delay D > 0: T = D and y(t) is used as it comes.
 

@@ -141,7 +141,7 @@ class ScalarExp(Rebuildable):
         return check_dt(dt, self.omega if dither else None, {"D": self.D})
 
 
-# --- alternative delay-free algorithm (SPEC 7) ---------------------------------------
+# --- alternative delay-free algorithm (docs/theory.md section 7) ---------------------------------------
 @dataclass
 class AltKHV(Rebuildable):
     """The alternative KHV algorithm of the Remark after Corollary 1.

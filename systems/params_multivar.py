@@ -181,7 +181,7 @@ class MultivarKHV(PhaseStarts, Rebuildable):
 
 @dataclass
 class MultivarExp(Rebuildable):
-    """Multivariable exponential Newton ES baseline, delay-free (SPEC section 6):
+    """Multivariable exponential Newton ES baseline, delay-free (docs/theory.md section 6):
     z' = -c (z + K Gamma M y) per channel, Gamma' = w_r Gamma - w_r Gamma N y Gamma.
     Paper's tuning: w_r = 0.1, c_1 = c_2 = 20, K = diag(1, 1)."""
     a: object = param(0.5, kind="vector", bounds="> 0 per channel",

@@ -1,4 +1,4 @@
-"""Dead-beat demo of SPEC section 2 (paper's Figures 1 and 2, Lemma 1).
+"""Dead-beat demo of docs/theory.md section 2 (paper's Figures 1 and 2, Lemma 1).
 
     x'(t) = -K_T(t) x(t - T) + v(t),  T = 1,  zeta(0) = (0, 1),  x = -1 on [-T, 0]
 

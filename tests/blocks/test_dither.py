@@ -31,7 +31,7 @@ def test_scalar_formulas_and_phase_advance():
 
 
 def test_scalar_averages_give_gradient_and_hessian():
-    # mean over one dither period of M y = H* (theta_hat - theta*), of N y = H*   (SPEC 1, D = 0)
+    # mean over one dither period of M y = H* (theta_hat - theta*), of N y = H*   (docs/theory.md section 1, D = 0)
     a, w, H, ys, ts, th = 0.5, 10.0, -0.8, 5.0, 2.0, -1.3
     blk = Dither(a, w)
     ts_grid = np.arange(64) * (2 * math.pi / w / 64)      # trapezoid rule: exact for trig polynomials

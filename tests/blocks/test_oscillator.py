@@ -1,4 +1,4 @@
-"""Oscillator on S^1 [eq:oscillator_system_periodic_time-varying_feedbacks(_tau)], SPEC section 2."""
+"""Oscillator on S^1 [eq:oscillator_system_periodic_time-varying_feedbacks(_tau)], docs/theory.md section 2."""
 from __future__ import annotations
 
 import math
@@ -16,7 +16,7 @@ def _phase_start(delta):
 
 
 def test_closed_forms_sin_cos():
-    # SPEC 2: zeta_1(t) = sin(pi/T (t + delta_zeta T)), zeta_2 = cos(...), and
+    # docs/theory.md section 2: zeta_1(t) = sin(pi/T (t + delta_zeta T)), zeta_2 = cos(...), and
     # xi_1(t) = sin(pi/(2T) (t + 2 delta_xi T)) for the tau = 2T oscillator.
     T = 1.3
     cases = {"z0": (T, 0.0), "z1": (T, 0.5), "z2": (T, -0.5), "z3": (T, 0.3),

@@ -11,7 +11,7 @@ from systems.analysis import max_abs_on, period_mean
 DT = 1e-4
 
 
-# --- scalar KHV (SPEC 8) -------------------------------------------------------------
+# --- scalar KHV (docs/theory.md section 8) -------------------------------------------------------------
 def test_scalar_gamma_exact_after_4T(scalar_run):
     r = scalar_run
     assert r.params.settle.hessian == pytest.approx(25.0)
@@ -51,7 +51,7 @@ def test_scalar_exp_is_far_at_50s(scalar_exp_run):
     np.testing.assert_allclose(r["H_hat"] * r["Gamma"], 1.0, rtol=1e-12)
 
 
-# --- multivariable (SPEC 8) ------------------------------------------------------------
+# --- multivariable (docs/theory.md section 8) ------------------------------------------------------------
 def test_multivar_gamma_and_theta(multivar_run):
     r = multivar_run
     p = r.params
@@ -76,7 +76,7 @@ def test_multivar_exp_is_slower(multivar_exp_run, multivar_run):
                                np.broadcast_to(np.eye(2), e["Gamma"].shape), atol=1e-8)
 
 
-# --- alternative delay-free algorithm (SPEC 7) -------------------------------------------
+# --- alternative delay-free algorithm (docs/theory.md section 7) -------------------------------------------
 def test_alt_settles_in_10T(alt_run):
     r = alt_run
     T = r.params.T
@@ -90,7 +90,7 @@ def test_alt_settles_in_10T(alt_run):
     assert abs(r["theta_hat"][np.searchsorted(r.t, 6 * T)] - 2.0) > 0.05   # not before
 
 
-# --- averaged error dynamics (SPEC 4, Figure 6) -----------------------------------------------
+# --- averaged error dynamics (docs/theory.md section 4, Figure 6) -----------------------------------------------
 def test_averaged_khv_dead_beat(averaged_run, averaged_exp_run):
     r = averaged_run
     t_theta = r.params.settle.theta
@@ -121,7 +121,7 @@ def test_averaged_exp_matches_closed_form_riccati(averaged_exp_run):
     np.testing.assert_allclose(r["Gamma_err"], g0 * ex / (1 + h * g0 * (1 - ex)), rtol=1e-9, atol=1e-12)
 
 
-# --- dead-beat single integrator (SPEC 2, Figures 1 and 2) ------------------------------------------
+# --- dead-beat single integrator (docs/theory.md section 2, Figures 1 and 2) ------------------------------------------
 @pytest.mark.parametrize("v, zeta0, expected", [
     (0.0, (0.0, 1.0), 2.0),           # Figure 1: 2T
     (1.0, (0.0, 1.0), 4.0),           # Figure 2: vanishing input, 4 s

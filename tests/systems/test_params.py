@@ -110,7 +110,7 @@ def test_dimension_mismatches():
     with pytest.raises(ValueError, match=r"theta0 = \[1.0, 2.0, 3.0\] has 3 entries, expected 2"):
         MultivarKHV(theta0=(1.0, 2.0, 3.0))
     with pytest.raises(ValueError, match=r"H_star = .* has shape \(2, 2\), expected \(3, 3\)"):
-        MultivarKHV(theta_star=(0.0, 1.0, 2.0), theta0=(0.0, 0.0, 0.0), z0=0.0)
+        MultivarKHV(theta_star=(0.0, 1.0, 2.0), H_star=[[-2, -2], [-2, -4]])
     with pytest.raises(ValueError, match=r"Gamma0 = .* has shape \(3,\), expected \(2, 2\)"):
         MultivarExp(Gamma0=[1.0, 2.0, 3.0])
     with pytest.raises(ValueError, match=r"a = \[0.5, 0.5, 0.5\] has 3 entries, expected 2"):
@@ -119,6 +119,18 @@ def test_dimension_mismatches():
         ScalarKHV(theta0=[1.0, 2.0])
     with pytest.raises(ValueError, match=r"zeta0 = \[1.0\] must be two finite numbers"):
         ScalarKHV(zeta0=[1.0])
+
+
+def test_nd_defaults_follow_the_length_of_theta_star():
+    """Only theta_star and H_star given: theta0, z0, Gamma0, a and the dither follow n = 3."""
+    p = MultivarKHV(theta_star=(0.5, 1.0, 1.5), H_star=(-1.0, -1.2, -1.4))
+    assert p.n == 3 and p.theta0.tolist() == [-1.0, 2.0, -1.0] and p.z0.tolist() == [0.0] * 3
+    assert np.diag(p.Gamma0).tolist() == [-0.01, -0.005, -0.01] and p.a.tolist() == [0.5] * 3
+    assert p.frequencies.size == 3 and len(set(p.frequencies)) == 3
+    two = MultivarKHV()                                  # n = 2: the paper's values, unchanged
+    assert two.theta0.tolist() == [-1.0, 2.0] and two.H_star.tolist() == [[-2, -2], [-2, -4]]
+    e = MultivarExp(theta_star=(0.0, 1.0, 0.0))
+    assert e.H_star.tolist() == [[-2, -2, 0], [-2, -4, 0], [0, 0, -2]]
 
 
 def test_three_dimensional_problem_is_consistent():
