@@ -22,6 +22,8 @@ from .compiler import load_kernel
 from .layout import (I_KG, I_NEXT, N_IREC, T_FRAC, T_NOW, Recording, build_layout,
                      initial_arrays, recording_arrays)
 
+BACKENDS = ("numba", "c", "python")
+
 
 class Result:
     """Recorded signals: ``res.t`` and ``res[name]`` (rows follow res.t)."""
@@ -43,7 +45,9 @@ class Result:
 
 class Simulator:
     def __init__(self, diagram: Diagram, dt: float, method: str = "rk4",
-                 compiled: bool = True, t0: float = 0.0):
+                 compiled: bool = True, t0: float = 0.0, backend: str | None = None):
+        """backend: "numba" (default), "c" (generated C, see c_codegen) or "python"
+        (interpreted); ``compiled=False`` without a backend means "python"."""
         if not isinstance(diagram, Diagram):
             raise TypeError(f"Simulator needs a Diagram, got {type(diagram).__name__}")
         dt = float(dt)
@@ -55,10 +59,19 @@ class Simulator:
         self.dt = dt
         self.t0 = float(t0)
         self.method = method
-        self.compiled = compiled
+        backend = backend or ("numba" if compiled else "python")
+        if backend not in BACKENDS:
+            raise ValueError(f"backend = {backend!r} must be one of {BACKENDS}")
+        self.backend = backend
+        self.compiled = backend != "python"
         self.layout = build_layout(diagram.flatten())
-        source, funcs = generate(self.layout, method)
-        self.module = load_kernel(source, funcs, compiled)
+        if backend == "c":
+            from .c_compiler import load_c_kernel
+
+            self.module = load_c_kernel(self.layout, method)
+        else:
+            source, funcs = generate(self.layout, method)
+            self.module = load_kernel(source, funcs, backend == "numba")
         self._kernel = self.module.kernel
         self._outputs = self.module.evaluate_outputs
         self.reset()

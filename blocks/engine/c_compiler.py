@@ -1,0 +1,112 @@
+"""Compile generated C with the system compiler into a cached shared library; load it with ctypes.
+
+A library is named by a hash of its C source (which contains every translated
+block function), of the compiler's identity (path and ``--version``) and of
+the flags, and lives in $PTES_CACHE_DIR (default ~/.cache/ptes/kernels) next to
+the numba kernels. It is written to a temporary file and renamed, so parallel
+processes never load a half-written library. Flags: -O2 -fno-fast-math
+-ffp-contract=off (no fused multiply-add: the same roundings as numba).
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from .compiler import cache_dir
+
+#: bump when the flags or the kernel's C conventions change (part of the cache key)
+C_ABI = "1"
+CFLAGS = ["-std=c99", "-O2", "-fno-fast-math", "-ffp-contract=off", "-fPIC", "-shared"]
+WARN = ["-Wall", "-Wextra", "-Werror"]
+_loaded: dict = {}
+
+
+class CCompilerError(RuntimeError):
+    """The C compiler is missing or rejected the generated source."""
+
+
+@lru_cache(maxsize=None)
+def compiler() -> tuple[str, str]:
+    """(path, identity) of $CC, cc or gcc."""
+    for name in filter(None, (os.environ.get("CC"), "cc", "gcc")):
+        path = shutil.which(name)
+        if path:
+            ver = subprocess.run([path, "--version"], capture_output=True, text=True).stdout
+            return path, f"{os.path.realpath(path)}|{ver.strip()}"
+    raise CCompilerError("no C compiler found (set $CC, or install cc / gcc) for backend='c'")
+
+
+def build_library(source: str, extra_flags=(), name: str = "ptes_c") -> Path:
+    """Compile (or find in the cache) the shared library of ``source``; return its path."""
+    cc, ident = compiler()
+    flags = CFLAGS + WARN + list(extra_flags)
+    key = hashlib.sha256("\0".join([source, ident, " ".join(flags), C_ABI]).encode()).hexdigest()[:24]
+    folder = cache_dir()
+    folder.mkdir(parents=True, exist_ok=True)
+    lib = folder / f"{name}_{key}.so"
+    if lib.exists():
+        return lib
+    fd, src = tempfile.mkstemp(dir=folder, suffix=".c", prefix=f"{name}_{key}_")
+    with os.fdopen(fd, "w") as fh:
+        fh.write(source)
+    tmp = src[:-2] + ".so.tmp"
+    try:
+        res = subprocess.run([cc, *flags, "-o", tmp, src, "-lm"], capture_output=True, text=True)
+        if res.returncode != 0:
+            raise CCompilerError(f"{cc} failed on the generated source {src}:\n{res.stderr[-4000:]}")
+        os.replace(tmp, lib)
+        os.replace(src, folder / f"{name}_{key}.c")   # kept next to it, for reading
+    finally:
+        for leftover in (tmp, src):
+            if os.path.exists(leftover):
+                os.unlink(leftover)
+    return lib
+
+
+def _ptr(a, dtype):
+    if a.dtype != dtype or not a.flags.c_contiguous or not a.flags.writeable:
+        raise TypeError(f"the C kernel needs a writeable C-contiguous {np.dtype(dtype).name} array, "
+                        f"got {a.dtype} {a.shape}")
+    return a.ctypes.data
+
+
+class CKernel:
+    """The numba kernel module's entries (kernel, evaluate_outputs, cosim_step) on a C library."""
+
+    def __init__(self, path: Path, source: str):
+        self.path, self.source = path, source
+        lib = self.lib = ctypes.CDLL(str(path))
+        vp, dbl = ctypes.c_void_p, ctypes.c_double
+        for fn, args in (("ptes_kernel", [vp, vp, vp, dbl]), ("ptes_evaluate_outputs", [dbl, vp, vp]),
+                         ("ptes_cosim_step", [vp, vp, vp, vp, dbl, dbl])):
+            getattr(lib, fn).argtypes = args
+            getattr(lib, fn).restype = ctypes.c_int
+        self._k, self._o, self._c = lib.ptes_kernel, lib.ptes_evaluate_outputs, lib.ptes_cosim_step
+
+    def kernel(self, F, I, REC, t_end):
+        return self._k(_ptr(F, np.float64), _ptr(I, np.int64), _ptr(REC, np.float64), t_end)
+
+    def evaluate_outputs(self, t, F, I):
+        return self._o(t, _ptr(F, np.float64), _ptr(I, np.int64))
+
+    def cosim_step(self, F, I, REC, C, t, h):
+        return self._c(_ptr(F, np.float64), _ptr(I, np.int64), _ptr(REC, np.float64),
+                       _ptr(C, np.float64), t, h)
+
+
+def load_c_kernel(layout, method: str = "rk4") -> CKernel:
+    """Generate, compile (cached on disk and per process) and load the C kernel of a layout."""
+    from .c_codegen import generate_c
+
+    source = generate_c(layout, method)
+    if source not in _loaded:
+        _loaded[source] = CKernel(build_library(source), source)
+    return _loaded[source]
