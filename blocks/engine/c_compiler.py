@@ -110,3 +110,39 @@ def load_c_kernel(layout, method: str = "rk4") -> CKernel:
     if source not in _loaded:
         _loaded[source] = CKernel(build_library(source), source)
     return _loaded[source]
+
+
+def compile_functions(items, extra_flags=()):
+    """Translate and compile single functions (a test harness): callables taking numpy arrays.
+
+    items: [(fn, argtypes, label)] with c_translate types; each result takes the
+    arguments that are not ``Func`` and returns the C function's value.
+    """
+    from .c_translate import BOOL, D, I64, Arr, Func, Unit
+
+    unit, wrappers, sigs = Unit(), [], []
+    cty = {D: ("double", ctypes.c_double), I64: ("int64_t", ctypes.c_int64), BOOL: ("int", ctypes.c_int)}
+    for k, (fn, argtypes, label) in enumerate(items):
+        name, ret = unit.function(fn, argtypes, label)
+        real = [t for t in argtypes if not isinstance(t, Func)]
+        params = [f"{'double' if t.elem == D else 'int64_t'} *a{i}" if isinstance(t, Arr) else
+                  f"{cty[t][0]} a{i}" for i, t in enumerate(real)]
+        call = f"{name}({', '.join(f'a{i}' for i in range(len(real)))})"
+        rtype = cty[ret][0] if ret else "void"
+        wrappers.append(f"{rtype} ptes_export_{k}({', '.join(params) or 'void'});\n"
+                        f"{rtype} ptes_export_{k}({', '.join(params) or 'void'}) "
+                        f"{{ {'return ' if ret else ''}{call}; }}\n")
+        sigs.append((real, ret))
+    lib = ctypes.CDLL(str(build_library(unit.source() + "\n" + "".join(wrappers), extra_flags, "ptes_fn")))
+    out = []
+    for k, (real, ret) in enumerate(sigs):
+        cfn = getattr(lib, f"ptes_export_{k}")
+        cfn.argtypes = [ctypes.c_void_p if isinstance(t, Arr) else cty[t][1] for t in real]
+        cfn.restype = cty[ret][1] if ret else None
+
+        def call(*args, _cfn=cfn, _real=real):
+            conv = [_ptr(a, np.float64 if t.elem == D else np.int64) if isinstance(t, Arr) else a
+                    for a, t in zip(args, _real)]
+            return _cfn(*conv)
+        out.append(call)
+    return out

@@ -168,23 +168,36 @@ def _parse(fn, label):
     except (OSError, TypeError):
         raise CTranslationError(f"{label}: the source of {fn!r} is not available") from None
     rel = os.path.relpath(path, _ROOT) if path.startswith(_ROOT) else path
-    try:
-        tree = ast.parse(src)
-    except SyntaxError:
-        tree = ast.parse("(" + src.strip().rstrip(",") + ")") if fn.__name__ == "<lambda>" else None
-        if tree is None:
-            raise CTranslationError(f"{label} ({rel}:{first}): cannot parse the source") from None
     if fn.__name__ == "<lambda>":
-        lams = [n for n in ast.walk(tree) if isinstance(n, ast.Lambda)
-                and [a.arg for a in n.args.args] == list(fn.__code__.co_varnames[:fn.__code__.co_argcount])]
-        if len(lams) != 1:
+        lam = _find_lambda(src, fn.__code__)
+        if lam is None:
             raise CTranslationError(f"{label} ({rel}:{first}): cannot find the lambda in its source line")
-        lam = lams[0]
-        node = ast.FunctionDef(name="lambda", args=lam.args, body=[ast.Return(lam.body, lineno=lam.lineno)],
-                               decorator_list=[], lineno=lam.lineno)
+        node = ast.FunctionDef(name="lambda", args=lam.args, body=[ast.Return(lam.body, lineno=1)],
+                               decorator_list=[], lineno=1)
     else:
-        node = next(n for n in tree.body if isinstance(n, ast.FunctionDef))
+        try:
+            node = next(n for n in ast.parse(src).body if isinstance(n, ast.FunctionDef))
+        except (SyntaxError, StopIteration):
+            raise CTranslationError(f"{label} ({rel}:{first}): cannot parse the source") from None
     return node, rel, first - 1
+
+
+def _find_lambda(src, code):
+    """The longest parseable 'lambda ...' in src whose arguments are those of code."""
+    want = list(code.co_varnames[:code.co_argcount])
+    start = src.find("lambda")
+    while start >= 0:
+        for end in range(len(src), start + 6, -1):
+            try:
+                expr = ast.parse(src[start:end].replace("\n", " "), mode="eval").body
+            except SyntaxError:
+                continue
+            if isinstance(expr, ast.Lambda):
+                if [a.arg for a in expr.args.args] == want:
+                    return expr
+                break
+        start = src.find("lambda", start + 6)
+    return None
 
 
 class _Fn:
@@ -498,6 +511,8 @@ class _Fn:
             self.written.add(base.id)
 
     def _math(self, node, attr, fn, args):
+        if attr not in _MATH:
+            self.fail(node, f"{'math' if getattr(math, attr, None) is fn else 'numpy'}.{attr} is not supported")
         vals = [self.num(a) for a in args]
         if attr in ("floor", "ceil") and fn in (math.floor, math.ceil):      # math.floor -> int
             return f"((int64_t){attr}({vals[0][0]}))", I64
@@ -505,8 +520,6 @@ class _Fn:
             return f"(log({vals[0][0]}) / log({vals[1][0]}))", D
         if attr in ("abs", "absolute", "fabs") and vals[0][1] != D and fn is not math.fabs:
             return f"ptes_iabs({vals[0][0]})", I64
-        if attr not in _MATH:
-            self.fail(node, f"{fn.__module__ if hasattr(fn, '__module__') else ''}.{attr} is not supported")
         cfn, rt = _MATH[attr]
         code = f"{cfn}({', '.join(f'(double)({c})' if t != D else c for c, t in vals)})"
         return (f"({code} != 0)", BOOL) if rt == BOOL else (code, D)
