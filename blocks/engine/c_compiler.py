@@ -5,7 +5,9 @@ block function), of the compiler's identity (path and ``--version``) and of
 the flags, and lives in $PTES_CACHE_DIR (default ~/.cache/ptes/kernels) next to
 the numba kernels. It is written to a temporary file and renamed, so parallel
 processes never load a half-written library. Flags: -O2 -fno-fast-math
--ffp-contract=off (no fused multiply-add: the same roundings as numba).
+-ffp-contract=off (no fused multiply-add: the same roundings as numba, measured
+bit-identical on every scenario) and -fno-math-errno (libm results unchanged,
+only errno is not set, as in numba; sqrt becomes one instruction).
 """
 from __future__ import annotations
 
@@ -23,8 +25,8 @@ import numpy as np
 from .compiler import cache_dir
 
 #: bump when the flags or the kernel's C conventions change (part of the cache key)
-C_ABI = "1"
-CFLAGS = ["-std=c99", "-O2", "-fno-fast-math", "-ffp-contract=off", "-fPIC", "-shared"]
+C_ABI = "1:no-errno"
+CFLAGS = ["-std=c99", "-O2", "-fno-math-errno", "-fno-fast-math", "-ffp-contract=off", "-fPIC", "-shared"]
 WARN = ["-Wall", "-Wextra", "-Werror"]
 _loaded: dict = {}
 
