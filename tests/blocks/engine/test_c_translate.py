@@ -61,6 +61,7 @@ def _blocks():
         "UserMap": StaticMap.from_function(lambda th: math.exp(-th[0] * th[0]) + math.atan2(th[1], 2.0), 2),
         "StepSignal": StepSignal(0.5), "Sum1": Sum("-"), "Sum2": Sum("+-", (2,)), "Sum3": Sum("+-+"),
         "Sum4": Sum("++-+", 3), "Time": Time(), "VectorNorm2": VectorNorm(2), "VectorNorm3": VectorNorm(3),
+        "ZFilter": ZFilter(0.1), "ZFilter3": ZFilter([0.1, 0.2, -0.3]),
     }
 
 
