@@ -93,15 +93,25 @@ class CKernel:
             getattr(lib, fn).restype = ctypes.c_int
         self._k, self._o, self._c = lib.ptes_kernel, lib.ptes_evaluate_outputs, lib.ptes_cosim_step
 
+        self._last = [None] * 4           # (array, pointer) per argument slot: checked once
+        self._dtype = (np.float64, np.int64, np.float64, np.float64)
+
+    def _p(self, slot, a):
+        last = self._last[slot]
+        if last is not None and last[0] is a:
+            return last[1]
+        ptr = _ptr(a, self._dtype[slot])
+        self._last[slot] = (a, ptr)
+        return ptr
+
     def kernel(self, F, I, REC, t_end):
-        return self._k(_ptr(F, np.float64), _ptr(I, np.int64), _ptr(REC, np.float64), t_end)
+        return self._k(self._p(0, F), self._p(1, I), self._p(2, REC), t_end)
 
     def evaluate_outputs(self, t, F, I):
-        return self._o(t, _ptr(F, np.float64), _ptr(I, np.int64))
+        return self._o(t, self._p(0, F), self._p(1, I))
 
     def cosim_step(self, F, I, REC, C, t, h):
-        return self._c(_ptr(F, np.float64), _ptr(I, np.int64), _ptr(REC, np.float64),
-                       _ptr(C, np.float64), t, h)
+        return self._c(self._p(0, F), self._p(1, I), self._p(2, REC), self._p(3, C), t, h)
 
 
 def load_c_kernel(layout, method: str = "rk4") -> CKernel:
