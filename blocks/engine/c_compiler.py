@@ -27,7 +27,7 @@ from .compiler import cache_dir
 #: bump when the flags or the kernel's C conventions change (part of the cache key)
 C_ABI = "1:no-errno"
 CFLAGS = ["-std=c99", "-O2", "-fno-math-errno", "-fno-fast-math", "-ffp-contract=off", "-fPIC", "-shared"]
-WARN = ["-Wall", "-Wextra", "-Werror"]
+WARN = ["-pedantic", "-Wall", "-Wextra", "-Werror"]
 _loaded: dict = {}
 
 

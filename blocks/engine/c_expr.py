@@ -170,9 +170,9 @@ class ExprMixin:
         if kind != "py":
             self.fail(node, "only functions can be called")
         args = node.args
-        if isinstance(node.func, ast.Attribute) and getattr(np, node.func.attr, None) is fn \
-                or isinstance(node.func, ast.Attribute) and getattr(math, node.func.attr, None) is fn:
-            return self._math(node, node.func.attr, fn, args)
+        attr = node.func.attr if isinstance(node.func, ast.Attribute) else getattr(fn, "__name__", "")
+        if any(getattr(mod, attr, None) is fn for mod in (math, np)):     # math.sin, np.sqrt, from math import exp
+            return self._math(node, attr, fn, args)
         if fn in (abs, min, max, int, float, round, bool, len):
             return self._builtin(node, fn, args)
         if fn is range:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import shutil
+from math import exp, sqrt
 
 import numpy as np
 import pytest
@@ -197,7 +198,8 @@ def _semantics(a, b, out):
     a, b = b, a
     out[4] = acc + i * 100.0 + a - b
     w = out[0:6].reshape((2, 3))
-    w[1, 2] = w[0, 1] * 2.0 + math.floor(-2.5) + math.isfinite(a)
+    w[1, 1] += w[0, 1] * 2.0 + math.floor(-2.5) + math.isfinite(a)
+    out[5] = exp(-a * a) + sqrt(abs(a))
     out[6] = np.sqrt(abs(b)) + np.floor(-0.5) + math.hypot(a, b) + math.pi + (not (a > b) and b > 0)
 
 
