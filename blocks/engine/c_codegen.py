@@ -17,7 +17,7 @@ is written twice. Exported (C linkage):
 from __future__ import annotations
 
 from ..transport_delay import delay_commit, delay_read
-from .c_translate import BOOL, D, I64, Arr, Func, Unit
+from .c_translate import D, I64, Arr, Func, Unit
 from .codegen import METHODS, TABLEAU, _needed_by_derivatives
 from .cosim_kernel import cosim_prepare
 from .layout import I_KG, I_NEXT, N_IHEAD, T_DT, T_FRAC, T_NOW, T_REF, T_ZERO, Layout
@@ -27,7 +27,6 @@ F_ = Arr(D)            # the whole state array (length not needed)
 I_ = Arr(I64)
 _SIG_DELAY_READ = [F_, I64, I64, I64, I64, D, D, D]
 _SIG_DELAY_COMMIT = [F_, I64, I64, I64, I64, D]
-_ = BOOL
 
 
 def _block_call(unit: Unit, lay: Layout, path: str, role: str, t: str, dx: str | None = None) -> str:
