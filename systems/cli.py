@@ -1,7 +1,7 @@
 """The `ptes` commands of the systems layer (the entry point, fmu_build.cli, adds the FMU ones).
 
     ptes simulate SCENARIO [--set NAME=VALUE]... [--t-end S] [--dt S] [--record-every S]
-                  [--out FILE.csv] [--plot FILE.png] [--quiet]
+                  [--backend numba|c|python] [--out FILE.csv] [--plot FILE.png] [--quiet]
     ptes figures --out DIR [--dt S] [--quiet]
     ptes scenarios [--markdown]
 
@@ -34,7 +34,7 @@ def cmd_simulate(args) -> int:
     bar = progress_bar(f"ptes simulate {sc.name}", args.quiet)
     try:
         res = simulate(sc, p, t_end=args.t_end, dt=args.dt, record_every=args.record_every,
-                       progress=bar)
+                       progress=bar, backend=args.backend)
     finally:
         if bar is not None:
             bar.close()
@@ -88,6 +88,9 @@ def register(sub) -> None:
                      help="time between CSV rows (s, rounded to a multiple of dt; default 0.01)")
     sim.add_argument("--out", default=None, metavar="FILE.csv", help="write the CSV ('-': stdout)")
     sim.add_argument("--plot", default=None, metavar="FILE.png", help="plot the recorded signals")
+    sim.add_argument("--backend", default="numba", choices=("numba", "c", "python"),
+                     help="kernel: numba (default), c (generated C, system compiler; compiles in "
+                          "about a second) or python (interpreted, slow; for debugging)")
     sim.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
     sim.set_defaults(func=cmd_simulate)
 

@@ -115,9 +115,11 @@ def design_values(p) -> dict:
 
 def simulate(sc: Scenario, p, t_end: float | None = None, dt: float | None = None,
              record_every: float | None = None, progress: Callable | None = None,
-             chunks: int = 100) -> Result:
-    """Run scenario ``sc`` with parameters ``p`` (compiled kernel) and return the record.
+             chunks: int = 100, backend: str = "numba") -> Result:
+    """Run scenario ``sc`` with parameters ``p`` and return the record.
 
+    backend: "numba" (default), "c" (the generated C kernel, built with the system C
+    compiler) or "python" (interpreted); the three give the same numbers.
     progress(t, t_end) is called after each of ``chunks`` grid-aligned pieces (the
     pieces give the same numbers as one call: a piece ends on the step grid).
     """
@@ -129,7 +131,7 @@ def simulate(sc: Scenario, p, t_end: float | None = None, dt: float | None = Non
     dt = p.check_dt(dt) if sc.dither else p.check_dt(dt, dither=False)
     every = decimation(sc.record_every if record_every is None else record_every, dt)
     diagram = sc.build(p)
-    sim = Simulator(diagram, dt)
+    sim = Simulator(diagram, dt, backend=backend)
     record = list(sc.columns)
     n_total = int(math.floor(t_end / dt + 1e-9))
     ends = [t_end]
@@ -145,6 +147,7 @@ def simulate(sc: Scenario, p, t_end: float | None = None, dt: float | None = Non
     from .guards import warn_guards
     warn_guards(sim, stacklevel=3)     # Gamma clamp events / a diverged state (a warning each)
     meta = {"title": f"{sc.name}: {sc.description}", "scenario": sc.name, "params": p, "dt": dt,
+            "backend": backend,
             "design": design_values(p), "settle": settle_marks(p),
             "wall_s": time.perf_counter() - wall}
     return Result.concat(parts, meta).select(record)

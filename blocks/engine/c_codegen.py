@@ -16,7 +16,6 @@ is written twice. Exported (C linkage):
 """
 from __future__ import annotations
 
-from ..transport_delay import delay_commit, delay_read
 from .c_translate import D, I64, Arr, Func, Unit
 from .codegen import METHODS, TABLEAU, _needed_by_derivatives
 from .cosim_kernel import cosim_prepare
@@ -43,7 +42,7 @@ def _block_call(unit: Unit, lay: Layout, path: str, role: str, t: str, dx: str |
     types = [D, Arr(D, sl.x[1]), Arr(D, sl.p[1])] + [Arr(D, n) for _o, n in sl.ins]
     codes = [t, f"F + {ox + sl.x[0]}", f"F + {op + sl.p[0]}"] + [f"F + {os_ + o}" for o, _n in sl.ins]
     if role == "output":
-        types += [Arr(D, n) for _o, n in sl.outs] + [Func(f) for f in getattr(blk, "extra_funcs", ())]
+        types += [Arr(D, n) for _o, n in sl.outs] + [Func(f) for f in blk.extra_funcs]
         codes += [f"F + {os_ + o}" for o, _n in sl.outs]
         fn = blk.output_fn
     else:
@@ -61,8 +60,12 @@ def generate_c(lay: Layout, method: str = "rk4") -> str:
     unit = Unit()
     os_, op, ox, odb, otf = lay.os, lay.op, lay.ox, lay.odb, lay.otf
     nx, ow = lay.nx, lay.owork
-    dread = unit.function(delay_read, _SIG_DELAY_READ + [Arr(D, None)], "delay_read")[0]
-    dcommit = unit.function(delay_commit, _SIG_DELAY_COMMIT + [Arr(D, None)], "delay_commit")[0]
+
+    def dread(line):        # the delay line's own read and commit functions, translated
+        return unit.function(line.read, _SIG_DELAY_READ + [Arr(D, None)], "delay_read")[0]
+
+    def dcommit(line):
+        return unit.function(line.commit, _SIG_DELAY_COMMIT + [Arr(D, None)], "delay_commit")[0]
     evin = unit.function(eval_inputs, [F_, I64, I64, I64, D, D], "eval_inputs")[0]
     rec = unit.function(record_row, [F_, I_, Arr(D), I64, I64, I64, D], "record_row")[0]
     prep = unit.function(cosim_prepare, [F_, Arr(D), D, D, D, D, I64], "cosim_prepare")[0]
@@ -80,10 +83,11 @@ def generate_c(lay: Layout, method: str = "rk4") -> str:
         sl, blk = lay.slots[path], lay.slots[path].block
         guard = "" if path in inner else "if (full) "
         out.append(f"    /* {path}: {type(blk).__name__}{'' if path in inner else ' (step start only)'} */")
-        if blk.is_delay:
-            d = delay_index[path]
-            out.append(f"    {guard}{dread}(F, {odb} + I[{N_IHEAD + 2 * d}], I[{N_IHEAD + 2 * d + 1}], "
-                       f"{sl.outs[0][1]}, newest, t - F[{op + sl.p[0]}], t0, dt, F + {os_ + sl.outs[0][0]});")
+        if path in lay.lines:
+            d, line = delay_index[path], lay.lines[path]
+            tau = op + sl.p[0] + blk.param_offset(line.tau_param)
+            out.append(f"    {guard}{dread(line)}(F, {odb} + I[{N_IHEAD + 2 * d}], I[{N_IHEAD + 2 * d + 1}], "
+                       f"{sl.outs[0][1]}, newest, t - F[{tau}], t0, dt, F + {os_ + sl.outs[0][0]});")
             continue
         out.append(f"    {guard}{_block_call(unit, lay, path, 'output', 't')};")
     out += ["    return 0;", "}", ""]
@@ -95,7 +99,7 @@ def generate_c(lay: Layout, method: str = "rk4") -> str:
            "    (void)F; (void)I; (void)k; (void)dt;"]
     for d, path in enumerate(lay.delays):
         sl = lay.slots[path]
-        com.append(f"    {dcommit}(F, {odb} + I[{N_IHEAD + 2 * d}], I[{N_IHEAD + 2 * d + 1}], "
+        com.append(f"    {dcommit(lay.lines[path])}(F, {odb} + I[{N_IHEAD + 2 * d}], I[{N_IHEAD + 2 * d + 1}], "
                    f"{sl.ins[0][1]}, k, dt, F + {os_ + sl.ins[0][0]});")
     com += ["}", ""]
     proj = ["static void ptes_project(double *F)", "{", "    (void)F;"]
