@@ -95,12 +95,16 @@ class SettleTimes:
 
 
 def settle_times(T_star: float, D: float = 0.0, zeta0=(0.0, 1.0), xi0=(0.0, 1.0),
-                 T: float | None = None) -> SettleTimes:
+                 T: float | None = None, start_delay: float = 0.0) -> SettleTimes:
     """The paper's convergence times of the averaged system (Lemma 2, Theorem 1).
 
     hessian = 4T - 2 delta_xi T, theta = T* + 2D, output = T* + 3D, with T from
     choose_T. When T is given instead (a user-chosen T > D), T* + 2D is replaced by
     the time it stands for in the proof, tau_1 = (4 - delta_zeta + c) T [eq:tau1_tau2inproof].
+
+    start_delay: the time at which the controller starts the algorithm (the late
+    start of ScalarKHV.start_delay): from then on the loop is the paper's loop in
+    tau = t - start_delay, so every time above is shifted by start_delay.
     """
     dz, dx = _phases(zeta0, xi0)
     D = float(D)
@@ -110,7 +114,34 @@ def settle_times(T_star: float, D: float = 0.0, zeta0=(0.0, 1.0), xi0=(0.0, 1.0)
     else:
         T = float(T)
         theta = (4.0 - dz + phase_constant(dz, dx)) * T
-    return SettleTimes(4 * T - 2 * dx * T, theta, theta + D)
+    s = float(start_delay)
+    if not math.isfinite(s) or s < 0:
+        raise ValueError(f"start_delay = {start_delay!r} must be finite and >= 0")
+    return SettleTimes(4 * T - 2 * dx * T + s, theta + s, theta + D + s)
+
+
+def pulses_before(T: float, D: float, zeta0=(0.0, 1.0), xi0=(0.0, 1.0), tau_zeta: float | None = None,
+                  tau_xi: float | None = None) -> list:
+    """The pulse gains that are nonzero somewhere on [0, D) (names "K_T", "L_T", "K_2T").
+
+    K_T and L_T are on where zeta_1(t) = sin(pi (t/T + delta_zeta)) < 0, K_2T where
+    xi_1(t) = sin(pi (t/(2T) + delta_xi)) < 0 (tau_xi = 4T for the K_4T of the
+    alternative algorithm). Sampled on a fine grid (2000 points on [0, D)) plus the
+    ends' open-interval limits, which is exact for the sign of a sine on an interval
+    shorter than its half-period.
+    """
+    if D <= 0:
+        return []
+    dz, dx = _phases(zeta0, xi0)
+    tz = T if tau_zeta is None else tau_zeta
+    tx = 2 * T if tau_xi is None else tau_xi
+    ts = np.linspace(0.0, D, 2001)[:-1]
+    out = []
+    if np.any(np.sin(np.pi * (ts / tz + dz)) < -1e-12):
+        out += ["K_T", "L_T"]
+    if np.any(np.sin(np.pi * (ts / tx + dx)) < -1e-12):
+        out.append("K_4T" if tau_xi is not None else "K_2T")
+    return out
 
 
 def deadbeat_time(T: float, zeta0=(0.0, 1.0), t_v: float | None = None) -> float:

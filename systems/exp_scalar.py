@@ -6,6 +6,7 @@
     theta      = theta_hat + S_D
 
 H_hat = 1/Gamma is shown through a Reciprocal block (the baseline has no Hessian filter).
+The map's history on [-D, 0) follows ``p.map_history`` ("paper": theta0 + S_D; "hold": theta0).
 """
 from __future__ import annotations
 
@@ -28,4 +29,4 @@ def exp_closed_loop(p: ScalarExp, controller: Diagram | None = None) -> Diagram:
     """Controller + DelayedMap plant y = Q(theta(t - D)); exports the monitors and y."""
     return loop_with_map("exp_loop", controller if controller is not None else exp_controller(p),
                          D=p.D, y_star=p.y_star, theta_star=p.theta_star, H_star=p.H_star,
-                         theta_history=p.theta0)
+                         theta_history=p.theta0, history=p.map_history, a=p.a, omega=p.omega)

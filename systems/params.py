@@ -22,7 +22,9 @@ import numpy as np
 
 from blocks.oscillator import check_on_circle
 
-from .design import SettleTimes, alt_settle_factor, choose_T, delta_phase, settle_times
+from blocks.delayed_map import MAP_HISTORIES, check_map_history
+
+from .design import SettleTimes, alt_settle_factor, choose_T, delta_phase, pulses_before, settle_times
 
 #: minimum RK4 steps per dither period 2 pi / omega (dt check); see README.md, "Validation"
 MIN_STEPS_PER_DITHER_PERIOD = 20
@@ -156,7 +158,36 @@ class PhaseStarts:
 
     @property
     def settle(self) -> SettleTimes:
-        return settle_times(self.T_star, self.D, self.zeta0, self.xi0, T=self.T)
+        """The times this run meets: the paper's, shifted by start_delay."""
+        return settle_times(self.T_star, self.D, self.zeta0, self.xi0, T=self.T,
+                            start_delay=self.start_delay)
+
+    @property
+    def pulses_before_D(self) -> list:
+        """The pulse gains that act on [0, D) (where a 'hold' map output carries no dither)."""
+        return pulses_before(self.T, self.D, self.zeta0, self.xi0)
+
+    @property
+    def settle_caveat(self) -> str:
+        """'' when ``settle`` is guaranteed, else a sentence saying why it is not."""
+        if self.map_history == "paper" or self.start_delay > 0 or self.D == 0:
+            return ""
+        active = self.pulses_before_D
+        if not active:
+            return ""
+        return (f"map_history = 'hold' with start_delay = 0: {', '.join(active)} act on [0, D) = "
+                f"[0, {self.D:g}) s while the map output carries no dither, so the prescribed times "
+                f"are not guaranteed; set start_delay >= D (start_delay = {self.D:g} shifts them by D)")
+
+
+def check_start(p) -> None:
+    """map_history in MAP_HISTORIES; start_delay finite, >= 0, and 0 or >= D (in place)."""
+    p.map_history = check_map_history(p.map_history)
+    p.start_delay = nonnegative("start_delay", p.start_delay)
+    if 0 < p.start_delay < p.D * (1 - 1e-12):
+        raise ValueError(f"start_delay = {p.start_delay!r} must be 0 or >= D = {p.D!r}: the "
+                         "algorithm may start only once the map output carries the dither "
+                         "(t >= D)")
 
 
 def check_scalar_newton(p, finite_names) -> None:
@@ -194,10 +225,13 @@ class ScalarKHV(PhaseStarts, Rebuildable):
     H_star: float = -0.8
     T: float | None = None
     H_hat0: float | None = None
+    map_history: str = "paper"
+    start_delay: float = 0.0
 
     def __post_init__(self):
         self._capture()
         check_scalar_newton(self, ("T_star", "theta0", "z0", "y_star", "theta_star", "H_star"))
+        check_start(self)
         self.zeta0 = circle("zeta0", self.zeta0)
         self.xi0 = circle("xi0", self.xi0)
         if self.T is None:
@@ -231,10 +265,12 @@ class ScalarExp(Rebuildable):
     K: float = 0.05
     w_r: float = 0.02
     H_hat0: float | None = None
+    map_history: str = "paper"
 
     def __post_init__(self):
         self._capture()
         check_scalar_newton(self, ("theta0", "z0", "y_star", "theta_star", "H_star"))
+        self.map_history = check_map_history(self.map_history)
         self.c = positive("c", self.c)
         self.K = positive("K", self.K)
         if not self.K < self.c:

@@ -15,6 +15,8 @@ its predictor terms). Blocks first, then wires by port name.
 """
 from __future__ import annotations
 
+import math
+
 from blocks import (Diagram, Integrator, Oscillator, Product, PulseGain, PulseGainRate, Sum,
                     TransportDelay)
 from blocks.delayed_map import DelayedMap
@@ -24,6 +26,7 @@ from blocks.exp_z_filter import ExpZFilter
 from blocks.gamma_filter import GammaFilter
 from blocks.hessian_filter import HessianFilter
 from blocks.reciprocal import Reciprocal
+from blocks.start_gate import StartGate
 from blocks.z_filter import ZFilter
 
 MONITORS = ("theta_hat", "z", "Gamma", "H_hat", "theta")
@@ -46,8 +49,16 @@ def _demodulation_and_actuation(d: Diagram, dither: Dither, vec, mat):
     d.connect("dither.S", "theta.u2")
 
 
-def add_pulse_gains(d: Diagram, T: float, zeta0, xi0):
-    """Figure 4: the oscillators of periods T and 2T and their pulse gains K_T, L_T, K_2T."""
+def add_pulse_gains(d: Diagram, T: float, zeta0, xi0, start: float = 0.0) -> dict:
+    """Figure 4: the oscillators of periods T and 2T and their pulse gains K_T, L_T, K_2T.
+
+    Returns the signals that carry K_T, L_T and K_2T (keys "K_T", "L_T", "K_2T").
+    start > 0 (a late start, see ``add_start_gate``): the oscillators begin at zeta0 and
+    xi0 rotated back by start, so that they pass through zeta0, xi0 at t = start, and
+    the three gains are multiplied by the gate g (0 before start, 1 after).
+    """
+    if start > 0:
+        zeta0, xi0 = rotate_back(zeta0, T, start), rotate_back(xi0, 2 * T, start)
     d.add("osc_T", Oscillator(T, zeta0, name="zeta0"))
     d.add("K_T", PulseGain(T))
     d.add("L_T", PulseGainRate(T))
@@ -57,6 +68,31 @@ def add_pulse_gains(d: Diagram, T: float, zeta0, xi0):
     d.connect("osc_T.x1", "L_T.chi1")
     d.connect("osc_T.x2", "L_T.chi2")
     d.connect("osc_2T.x1", "K_2T.chi1")
+    out = {"K_T": "K_T.K", "L_T": "L_T.L", "K_2T": "K_2T.K"}
+    if start > 0:
+        for key, src in list(out.items()):
+            out[key] = gated(d, f"{key}_on", src)
+    return out
+
+
+def rotate_back(chi0, tau: float, start: float) -> tuple:
+    """The oscillator state at t = 0 that reaches chi0 at t = start under chi' = R(pi/tau) chi."""
+    c, s = math.cos(math.pi * start / tau), math.sin(math.pi * start / tau)
+    x1, x2 = float(chi0[0]), float(chi0[1])
+    return (c * x1 - s * x2, s * x1 + c * x2)
+
+
+def add_start_gate(d: Diagram, start: float):
+    """The gate g of a late start (blocks.start_gate.StartGate), as block "start_gate"."""
+    d.add("start_gate", StartGate(start))
+
+
+def gated(d: Diagram, block: str, source: str, shape=()) -> str:
+    """source * g through a Product named ``block``; returns the gated signal."""
+    d.add(block, Product(shape, ()))
+    d.connect(source, f"{block}.a")
+    d.connect("start_gate.g", f"{block}.b")
+    return f"{block}.y"
 
 
 def connect_delayed(d: Diagram, block: str, D: float, history, source: str, target: str, shape=()):
@@ -83,11 +119,25 @@ def _expose_monitors(d: Diagram, H_hat_source: str):
 
 
 def khv_diagram(name: str, dither: Dither, *, T: float, D: float, zeta0, xi0, theta0, z0,
-                Gamma0, H_hat0, n=None) -> Diagram:
-    """KHV PT-ES controller subsystem: input y; outputs theta, theta_hat, z, Gamma, H_hat."""
+                Gamma0, H_hat0, n=None, start_delay: float = 0.0) -> Diagram:
+    """KHV PT-ES controller subsystem: input y; outputs theta, theta_hat, z, Gamma, H_hat.
+
+    start_delay > 0: the algorithm starts at t = start_delay (the remedy for a plant
+    whose map saw no dither before t = 0, see ScalarKHV.start_delay): the pulse gains
+    and the learning law theta_hat' = z are multiplied by a StartGate, the oscillators
+    reach zeta0, xi0 at start_delay, and ``dither`` must run on the same clock
+    (Dither(..., t_start=start_delay)). Every state then rests at its initial value on
+    [0, start_delay), and the delays fill with those constant values, as the constant
+    initial functions say. start_delay = 0 builds exactly the paper's diagram.
+    """
     vec, mat = _shapes(n)
     d = Diagram(name)
-    add_pulse_gains(d, T, zeta0, xi0)
+    if start_delay > 0:
+        if abs(dither.t_start - start_delay) > 1e-12 * max(1.0, start_delay):
+            raise ValueError(f"the dither starts at t_start = {dither.t_start!r}, the algorithm at "
+                             f"start_delay = {start_delay!r}: they must agree")
+        add_start_gate(d, start_delay)
+    gains = add_pulse_gains(d, T, zeta0, xi0, start_delay)
     # Figure 5: the three filters and their delays
     d.add("z_filter", ZFilter(z0))
     d.add("theta_hat", Integrator(theta0))
@@ -99,8 +149,8 @@ def khv_diagram(name: str, dither: Dither, *, T: float, D: float, zeta0, xi0, th
     _demodulation_and_actuation(d, dither, vec, mat)
 
     # z-filter
-    d.connect("K_T.K", "z_filter.K")
-    d.connect("L_T.L", "z_filter.L")
+    d.connect(gains["K_T"], "z_filter.K")
+    d.connect(gains["L_T"], "z_filter.L")
     d.connect("z_filter.z", "z_T.u")
     d.connect("z_T.y", "z_filter.z_T")
     d.connect("theta_hat.y", "theta_hat_T.u")
@@ -108,13 +158,16 @@ def khv_diagram(name: str, dither: Dither, *, T: float, D: float, zeta0, xi0, th
     _theta_hat_D(d, D, theta0, vec, "z_filter.theta_D")
     d.connect("Gamma_filter.Gamma", "z_filter.Gamma")
     d.connect("My.y", "z_filter.My")
-    d.connect("z_filter.z", "theta_hat.u")
+    if start_delay > 0:
+        d.connect(gated(d, "z_on", "z_filter.z", vec), "theta_hat.u")
+    else:
+        d.connect("z_filter.z", "theta_hat.u")
     # H_hat- and Gamma-filters
-    d.connect("K_2T.K", "H_hat_filter.K")
+    d.connect(gains["K_2T"], "H_hat_filter.K")
     d.connect("H_hat_filter.H", "H_hat_2T.u")
     d.connect("H_hat_2T.y", "H_hat_filter.H_delayed")
     d.connect("Ny.y", "H_hat_filter.Ny")
-    d.connect("K_2T.K", "Gamma_filter.K")
+    d.connect(gains["K_2T"], "Gamma_filter.K")
     d.connect("H_hat_2T.y", "Gamma_filter.H_delayed")
     d.connect("Ny.y", "Gamma_filter.Ny")
     _expose_monitors(d, "H_hat_filter.H")
@@ -144,11 +197,16 @@ def exp_diagram(name: str, dither: Dither, *, D: float, theta0, z0, Gamma0, c, K
 
 
 def loop_with_map(name: str, controller: Diagram, *, D: float, y_star, theta_star, H_star,
-                  theta_history=0.0) -> Diagram:
-    """Controller + DelayedMap plant y = Q(theta(t - D)); exports the monitors and y."""
+                  theta_history=0.0, history: str = "hold", a=None, omega=None) -> Diagram:
+    """Controller + DelayedMap plant y = Q(theta(t - D)); exports the monitors and y.
+
+    history "paper": theta on [-D, 0) is theta_history + a sin(omega (s + D)) (the dither
+    ran before t = 0, as in the paper's RFDE); "hold": theta_history alone.
+    """
     loop = Diagram(name)
     loop.add("ctrl", controller)
-    loop.add("plant", DelayedMap(D, y_star, theta_star, H_star, theta_history=theta_history))
+    loop.add("plant", DelayedMap(D, y_star, theta_star, H_star, theta_history=theta_history,
+                                 history=history, a=a, omega=omega))
     loop.connect("ctrl.theta", "plant.theta")
     loop.connect("plant.y", "ctrl.y")
     for out in MONITORS:
