@@ -165,6 +165,10 @@ def scalar_controller_spec() -> ModelSpec:
     v += _scalar("theta0", p.theta0, "1", "theta_hat on the initial interval [-2T, 0]")
     v += _scalar("z0", p.z0, "1/s", "z on the initial interval [-2T, 0]")
     v += _scalar("Gamma0", p.Gamma0, "1", "Gamma on [-2T, 0] (H_hat = 1/Gamma0 there)")
+    v += _scalar("start_delay", p.start_delay, "s",
+                 "start of the algorithm: 0 (the paper's loop) or >= D; with a plant whose history "
+                 "is 'hold', start_delay = D keeps the prescribed times, shifted by start_delay "
+                 "(the dither runs from t = 0, the states rest at their initial values until then)")
     v += _common_params(_MODE_CTRL)
     v.append(Var("y", "input", 0.0, "1", "measured map output y(t)", key="y"))
     ports = [("theta", 1), ("theta_hat", 1), ("z", 1), ("Gamma", 1), ("H_hat", 1)]
@@ -174,7 +178,7 @@ def scalar_controller_spec() -> ModelSpec:
         from systems.khv_scalar import khv_controller
         q = ScalarKHV(T_star=vals["T_star"], D=vals["D"], a=vals["a"], omega=vals["omega"],
                       zeta0=tuple(vals["zeta0"]), xi0=tuple(vals["xi0"]), theta0=vals["theta0"],
-                      z0=vals["z0"], Gamma0=vals["Gamma0"])
+                      z0=vals["z0"], Gamma0=vals["Gamma0"], start_delay=vals.get("start_delay", 0.0))
         dt = q.check_dt(_dt(vals))
         return Built(khv_controller(q), dt, _mode(vals), False)
 
@@ -288,7 +292,15 @@ def _plant_build(n: int | None):
             H = symmetric("H_star", matrix("H_star", vals["H_star"], n))
             hist = vector("theta_history", vals["theta_history"], n)
         dt = check_dt(_dt(vals), None, {"D": D})
-        plant = DelayedMap(D, y_star, theta_star, H, theta_history=hist)
+        history = str(vals.get("map_history", "hold"))      # the n-input plant has no choice: hold
+        if history == "paper":
+            a, omega = finite("a", vals["a"]), finite("omega", vals["omega"])
+            plant = DelayedMap(D, y_star, theta_star, H, theta_history=hist, history="paper",
+                               a=a, omega=omega)
+        else:
+            from blocks.delayed_map import check_map_history
+            check_map_history(history)
+            plant = DelayedMap(D, y_star, theta_star, H, theta_history=hist)
         return Built(plant, dt, _mode(vals), D == 0, delay_only=D > 0)
     return build
 
@@ -302,7 +314,13 @@ def scalar_plant_spec() -> ModelSpec:
     v += _scalar("theta_star", p.theta_star, "1", "optimiser theta*")
     v += _scalar("H_star", p.H_star, "1", "Hessian H* of Q(theta) = y* + H*/2 (theta - theta*)^2")
     v += _scalar("theta_history", p.theta0, "1",
-                 "input theta assumed on [-D, 0) (the native closed loop uses theta0)")
+                 "theta_hat assumed on [-D, 0) (the native closed loop uses theta0)")
+    v.append(Var("map_history", "parameter", p.map_history, None,
+                 "the map input on [-D, 0): 'paper' (default) theta_history + a sin(omega (s + D)), "
+                 "the dither already running as in the paper's closed loop; 'hold' theta_history "
+                 "alone (a plant that saw no dither before t = 0)", vtype="String", key="map_history"))
+    v += _scalar("a", p.a, "1", "dither amplitude of the 'paper' history (the controller's a)")
+    v += _scalar("omega", p.omega, "rad/s", "dither frequency of the 'paper' history (the controller's omega)")
     v += _common_params(_MODE_PLANT)
     v.append(Var("theta", "input", p.theta0, "1", "map input theta(t)", key="theta"))
     ports = [("y", 1)]

@@ -96,20 +96,12 @@ def alt_controller(p: AltKHV) -> Diagram:
 def alt_closed_loop(p: AltKHV, controller: Diagram | None = None) -> Diagram:
     loop = Diagram("khv_alt_loop")
     loop.add("ctrl", controller if controller is not None else alt_controller(p))
-    loop.add("plant", DelayedMap(p.D, p.y_star, p.theta_star, p.H_star,
-                                 theta_history=_theta_history(p)))
+    # D > 0 means T = D, so the 'paper' history theta0 + a sin(omega (s + D)) is theta0 + S(s)
+    loop.add("plant", DelayedMap(p.D, p.y_star, p.theta_star, p.H_star, theta_history=p.theta0,
+                                 history=p.map_history, a=p.a, omega=p.omega))
     loop.connect("ctrl.theta", "plant.theta")
     loop.connect("plant.y", "ctrl.y")
     for name in ("theta_hat", "z", "Gamma", "H_hat", "theta"):
         loop.expose_output(name, f"ctrl.{name}")
     loop.expose_output("y", "plant.y")
     return loop
-
-
-def _theta_history(p: AltKHV):
-    """theta on [-D, 0): theta0 plus the dither, consistent with the D = 0 y-history."""
-    def th(s):
-        return p.theta0 + p.a * np.sin(p.omega * (np.asarray(s, dtype=float) + p.T))
-    return th
-
-

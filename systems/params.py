@@ -306,10 +306,12 @@ class AltKHV(Rebuildable):
     H_star: float = -0.8
     T: float | None = None
     H_hat0: float | None = None
+    map_history: str = "paper"
 
     def __post_init__(self):
         self._capture()
         check_scalar_newton(self, ("theta0", "y_star", "theta_star", "H_star"))
+        self.map_history = check_map_history(self.map_history)
         self.zeta0 = circle("zeta0", self.zeta0)
         self.xi0 = circle("xi0", self.xi0)
         m = alt_settle_factor(self.zeta0, self.xi0)

@@ -76,7 +76,7 @@ def test_scalar_controller_description(fmu_dir):
     assert [n for n, x in v.items() if x.causality == "output"] == ["theta", "theta_hat", "z", "Gamma", "H_hat"]
     params = {n for n, x in v.items() if x.causality == "parameter"}
     assert params == {"T_star", "D", "a", "omega", "zeta0_1", "zeta0_2", "xi0_1", "xi0_2", "theta0", "z0",
-                      "Gamma0", "dt", "input_mode"}
+                      "Gamma0", "start_delay", "dt", "input_mode"}
     for n in params - {"input_mode"}:
         assert v[n].description and v[n].unit and v[n].start is not None, n
     assert v["omega"].unit == "rad/s" and v["T_star"].unit == "s" and v["dt"].unit == "s"
@@ -95,6 +95,7 @@ def test_plants_and_multivariable_names(fmu_dir):
     md = read_model_description(str(fmu_dir / "DelayedQuadraticMap.fmu"))
     v = _vars(md)
     assert float(v["theta_history"].start) == -5.0 and float(v["D"].start) == 5.0
+    assert v["map_history"].start == "paper" and float(v["a"].start) == 0.5
     assert [u.variable.name for u in md.outputs] == ["y"]
     assert [d.name for d in md.outputs[0].dependencies] == ["theta"]
     mv = _vars(read_model_description(str(fmu_dir / "PTESController_n2.fmu")))
