@@ -210,6 +210,11 @@ class ScalarKHV(PhaseStarts, Rebuildable):
 
     T is derived with choose_T from T_star, D and the oscillator phases unless given.
     Give the Hessian start either as Gamma0 or as H_hat0 = 1/Gamma0.
+
+    map_history (plant): the map's input on [-D, 0), "paper" (theta0 + S_D, the dither
+    running before t = 0 as in the RFDE [eq:RFDE-f2]-[eq:RFDE-f4]) or "hold" (theta0).
+    start_delay (controller, s): 0, or >= D to start the algorithm at start_delay with the
+    dither running from t = 0 (the remedy for "hold"); ``settle`` is shifted by it.
     """
     T_star: float = 40.0
     D: float = 5.0
@@ -251,7 +256,8 @@ class ScalarKHV(PhaseStarts, Rebuildable):
 @dataclass
 class ScalarExp(Rebuildable):
     """Exponential delay-compensated Newton ES [eq:Newton_ES_static_maps*V2]; defaults: the
-    paper's comparison (same map and start as ScalarKHV, w_r = 0.02, c = 0.1, K = 0.05)."""
+    paper's comparison (same map and start as ScalarKHV, w_r = 0.02, c = 0.1, K = 0.05).
+    map_history: as for ScalarKHV ("paper" or "hold")."""
     D: float = 5.0
     a: float = 0.5
     omega: float = 1000.0
@@ -292,6 +298,7 @@ class AltKHV(Rebuildable):
     (T = T_star / m, m = alt_settle_factor = 10 for zero phases; default T = 5 s).
     D > 0: the map delay is used, T = D and T_star = m D.
     xi0 is the start of the oscillator of K_4T.
+    map_history (D > 0 only): "paper" (theta0 + a sin(omega (s + T)) on [-D, 0)) or "hold".
     """
     T_star: float | None = None
     D: float = 0.0
