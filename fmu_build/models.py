@@ -234,7 +234,9 @@ def _plant(name, description, cls, p, n, stop):
         q = _make(cls, "plant", vals, {}, n)
         opts = _options(vals)
         dt = q.check_dt(opts.dt)
-        plant = DelayedMap(q.D, q.y_star, q.theta_star, q.H_star, theta_history=q.theta_history)
+        history = getattr(q, "map_history", "hold")      # the n-input plant has no choice: hold
+        extra = {"history": "paper", "a": q.a, "omega": q.omega} if history == "paper" else {}
+        plant = DelayedMap(q.D, q.y_star, q.theta_star, q.H_star, theta_history=q.theta_history, **extra)
         return Built(plant, dt, opts.input_mode, q.D == 0, delay_only=q.D > 0)
 
     return ModelSpec(name, description, "plant", "theta", n, ports, v, build, (0.0, stop, 1e-4))

@@ -10,13 +10,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from blocks.delayed_map import MAP_HISTORIES, check_map_history
+
 from .declare import param
-from .design import SettleTimes, alt_settle_factor, choose_T, delta_phase, settle_times
+from .design import SettleTimes, alt_settle_factor, choose_T, delta_phase, pulses_before, settle_times
 from .validate import (MAX_CONDITION, MIN_STEPS_PER_DITHER_PERIOD, TIME_SCALE_RATIO, Rebuildable,
                        amplitude, check_dt, check_time_scales, circle, finite, nonnegative, positive,
                        scalar_start)
 
-__all__ = ["ScalarKHV", "ScalarExp", "AltKHV", "IntegratorDemo", "MapPlant", "PhaseStarts",
+__all__ = ["check_start", "ScalarKHV", "ScalarExp", "AltKHV", "IntegratorDemo", "MapPlant", "PhaseStarts",
            "Rebuildable", "check_dt", "check_time_scales", "finite", "positive", "nonnegative",
            "amplitude", "circle", "scalar_start", "MAX_CONDITION", "MIN_STEPS_PER_DITHER_PERIOD",
            "TIME_SCALE_RATIO"]
@@ -37,7 +39,36 @@ class PhaseStarts:
 
     @property
     def settle(self) -> SettleTimes:
-        return settle_times(self.T_star, self.D, self.zeta0, self.xi0, T=self.T)
+        """The times this run meets: the paper's, shifted by start_delay."""
+        return settle_times(self.T_star, self.D, self.zeta0, self.xi0, T=self.T,
+                            start_delay=self.start_delay)
+
+    @property
+    def pulses_before_D(self) -> list:
+        """The pulse gains that act on [0, D) (where a 'hold' map output carries no dither)."""
+        return pulses_before(self.T, self.D, self.zeta0, self.xi0)
+
+    @property
+    def settle_caveat(self) -> str:
+        """'' when ``settle`` is guaranteed, else a sentence saying why it is not."""
+        if self.map_history == "paper" or self.start_delay > 0 or self.D == 0:
+            return ""
+        active = self.pulses_before_D
+        if not active:
+            return ""
+        return (f"map_history = 'hold' with start_delay = 0: {', '.join(active)} act on [0, D) = "
+                f"[0, {self.D:g}) s while the map output carries no dither, so the prescribed times "
+                f"are not guaranteed; set start_delay >= D (start_delay = {self.D:g} shifts them by D)")
+
+
+def check_start(p) -> None:
+    """map_history in MAP_HISTORIES; start_delay finite, >= 0, and 0 or >= D (in place)."""
+    p.map_history = check_map_history(p.map_history)
+    p.start_delay = nonnegative("start_delay", p.start_delay)
+    if 0 < p.start_delay < p.D * (1 - 1e-12):
+        raise ValueError(f"start_delay = {p.start_delay!r} must be 0 or >= D = {p.D!r}: the "
+                         "algorithm may start only once the map output carries the dither "
+                         "(t >= D)")
 
 
 def check_scalar_newton(p, finite_names) -> None:
@@ -84,10 +115,19 @@ class ScalarKHV(PhaseStarts, Rebuildable):
                             doc="period T of the pulse gains (derived from T_star unless given)")
     H_hat0: float | None = param(None, optional=True, bounds="!= 0", default_doc="1/Gamma0",
                                  doc="H_hat on [-2T, 0]: the Hessian start instead of Gamma0")
+    map_history: str = param("paper", kind="choice", choices=MAP_HISTORIES,
+                             doc="the map's input on [-D, 0): 'paper' theta0 + S_D (the dither running "
+                                 "before t = 0, the RFDE's map input), 'hold' theta0 alone")
+    start_delay: float = param(0.0, unit="s", fmu=C, bounds="0, or >= D",
+                               doc="start of the algorithm: 0 (the paper's loop) or >= D; with a plant "
+                                   "whose history is 'hold', start_delay = D keeps the prescribed times, "
+                                   "shifted by start_delay (the dither runs from t = 0, the states rest "
+                                   "at their initial values until then)")
 
     def __post_init__(self):
         self._capture()
         check_scalar_newton(self, ("T_star", "theta0", "z0", "y_star", "theta_star", "H_star"))
+        check_start(self)
         self.zeta0 = circle("zeta0", self.zeta0)
         self.xi0 = circle("xi0", self.xi0)
         if self.T is None:
@@ -125,10 +165,14 @@ class ScalarExp(Rebuildable):
     w_r: float = param(0.02, unit="1/s", fmu=C, bounds="> 0", doc="Riccati filter gain w_r")
     H_hat0: float | None = param(None, optional=True, bounds="!= 0", default_doc="1/Gamma0",
                                  doc="initial H_hat: the Hessian start instead of Gamma0")
+    map_history: str = param("paper", kind="choice", choices=MAP_HISTORIES,
+                             doc="the map's input on [-D, 0): 'paper' theta0 + S_D (the dither running "
+                                 "before t = 0, the RFDE's map input), 'hold' theta0 alone")
 
     def __post_init__(self):
         self._capture()
         check_scalar_newton(self, ("theta0", "z0", "y_star", "theta_star", "H_star"))
+        self.map_history = check_map_history(self.map_history)
         self.c = positive("c", self.c)
         self.K = positive("K", self.K)
         if not self.K < self.c:
@@ -172,10 +216,14 @@ class AltKHV(Rebuildable):
                             default_doc="5 (D = 0), D (D > 0)", doc="period T of the pulse gains")
     H_hat0: float | None = param(None, optional=True, bounds="!= 0", default_doc="1/Gamma0",
                                  doc="H_hat on the initial interval: instead of Gamma0")
+    map_history: str = param("paper", kind="choice", choices=MAP_HISTORIES,
+                             doc="(D > 0 only) the map's input on [-D, 0): 'paper' theta0 + "
+                                 "a sin(omega (s + T)), 'hold' theta0 alone")
 
     def __post_init__(self):
         self._capture()
         check_scalar_newton(self, ("theta0", "y_star", "theta_star", "H_star"))
+        self.map_history = check_map_history(self.map_history)
         self.zeta0 = circle("zeta0", self.zeta0)
         self.xi0 = circle("xi0", self.xi0)
         m = alt_settle_factor(self.zeta0, self.xi0)
@@ -252,13 +300,24 @@ class MapPlant(Rebuildable):
     theta_star: float = param(2.0, fmu=P, doc="optimiser theta*")
     H_star: float = param(-0.8, fmu=P, doc="Hessian H* of Q(theta) = y* + H*/2 (theta - theta*)^2")
     theta_history: float = param(-5.0, fmu=P,
-                                 doc="input theta assumed on [-D, 0) (the native closed loop uses theta0)")
+                                 doc="theta_hat assumed on [-D, 0) (the native closed loop uses theta0)")
+    map_history: str = param("paper", kind="choice", choices=MAP_HISTORIES, fmu=P,
+                             doc="the map input on [-D, 0): 'paper' (default) theta_history + "
+                                 "a sin(omega (s + D)), the dither already running as in the paper's "
+                                 "closed loop; 'hold' theta_history alone (a plant that saw no dither "
+                                 "before t = 0)")
+    a: float = param(0.5, fmu=P, doc="dither amplitude of the 'paper' history (the controller's a)")
+    omega: float = param(1000.0, unit="rad/s", fmu=P,
+                         doc="dither frequency of the 'paper' history (the controller's omega)")
 
     def __post_init__(self):
         self._capture()
         self.D = nonnegative("D", self.D)
         for name in ("y_star", "theta_star", "H_star", "theta_history"):
             setattr(self, name, finite(name, getattr(self, name)))
+        self.map_history = check_map_history(self.map_history)
+        if self.map_history == "paper":
+            self.a, self.omega = finite("a", self.a), finite("omega", self.omega)
 
     def check_dt(self, dt):
         return check_dt(dt, None, {"D": self.D})
