@@ -10,7 +10,8 @@ writes them in the layout of ``blocks.csv_layout``. ``meta`` keys that the
 summary and the plot understand (all optional): ``title``, ``dt``, ``steps``
 (communication steps), ``loop_s``, ``wall_s``, ``design`` (name -> value, e.g. T),
 ``settle`` (label -> time: the prescribed times the run meets, drawn as lines),
-``params`` (the parameter set), ``messages`` (a co-simulation's log).
+``params`` (the parameter set), ``notes`` (caveats printed with the summary), ``messages``
+(a co-simulation's log).
 """
 from __future__ import annotations
 
@@ -144,8 +145,11 @@ class Result:
             lines.append("  " + ", ".join(f"{k} = {v:.6g}" + (" s" if k.startswith("T") else "")
                                           for k, v in m["design"].items()))
         if m.get("settle"):
-            lines.append("  prescribed times met: " + "; ".join(f"{k} from {v:.6g} s"
+            label = "prescribed times (not guaranteed, see the note)" if m.get("notes") else \
+                "prescribed times met"
+            lines.append(f"  {label}: " + "; ".join(f"{k} from {v:.6g} s"
                                                                for k, v in m["settle"].items()))
+        lines += [f"  note: {n}" for n in m.get("notes", [])]
         for name, v in self.columns.items():
             lines.append(f"  {name}(end) = {np.array2string(np.asarray(v[-1]), precision=6)}")
         return "\n".join(lines)

@@ -67,7 +67,38 @@ def run_cosim(controller=None, plant=None, ssp=None, t_end=None, step=None, reco
     res = sim.run(t_end, step, t_start=t0 or 0.0, every=every, progress=progress)
     if any(n.startswith("ctrl.") for n in res.columns):
         res = Result(res.t, ptes_columns(res), res.meta)
+    res.meta.update(prescribed_times(sim))
     return res
+
+
+def prescribed_times(sim) -> dict:
+    """meta entries 'settle' (and 'notes') for a loop of a KHV controller FMU: the parameter set
+    is rebuilt from the FMUs' parameter values (starts and the values set), so the times are
+    those this run meets (start_delay included, and a caveat for a 'hold' plant)."""
+    from systems.params import ScalarKHV
+    from systems.scenarios import settle_marks
+
+    from .models import collect, get_spec
+
+    def values(inst):
+        f = sim.fmus[inst]
+        spec = get_spec(f.md.modelName)
+        vals = {v.name: v.start for v in spec.parameters}
+        vals.update({k.split(".", 1)[1]: v for k, v in sim.parameters.items() if k.startswith(inst + ".")})
+        return spec, collect(spec, vals)
+
+    ctrl = [n for n, f in sim.fmus.items() if f.md.modelName == "PTESController"]
+    plants = [n for n, f in sim.fmus.items() if f.md.modelName == "DelayedQuadraticMap"]
+    if len(ctrl) != 1:
+        return {}
+    try:
+        _, c = values(ctrl[0])
+        hist = values(plants[0])[1].get("map_history", "paper") if len(plants) == 1 else "paper"
+        p = ScalarKHV(**{k: (tuple(v) if k in ("zeta0", "xi0") else v) for k, v in c.items()
+                         if k not in ("dt", "input_mode")}, map_history=str(hist))
+    except (KeyError, ValueError):
+        return {}
+    return {"settle": settle_marks(p), "notes": [p.settle_caveat] if p.settle_caveat else []}
 
 
 def cmd_cosim(args) -> int:

@@ -149,5 +149,6 @@ def simulate(sc: Scenario, p, t_end: float | None = None, dt: float | None = Non
     meta = {"title": f"{sc.name}: {sc.description}", "scenario": sc.name, "params": p, "dt": dt,
             "backend": backend,
             "design": design_values(p), "settle": settle_marks(p),
+            "notes": [p.settle_caveat] if getattr(p, "settle_caveat", "") else [],
             "wall_s": time.perf_counter() - wall}
     return Result.concat(parts, meta).select(record)
