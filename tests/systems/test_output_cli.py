@@ -160,3 +160,28 @@ def test_figures(tmp_path):
                     "fig4_output.png", "fig5_theta_gamma.png", "fig6_averaged_error.png",
                     "fig7_multivariable.png"]
     assert all((tmp_path / p).stat().st_size > 20_000 for p in pngs)
+
+
+def test_listing_and_set_help_come_from_the_declarations(capsys):
+    from systems.declare import declared
+
+    assert cli.main(["scenarios"]) == 0
+    out = capsys.readouterr().out
+    ap = cli.build_parser()
+    sub = next(a for a in ap._actions if a.__class__.__name__ == "_SubParsersAction")
+    set_help = next(a for a in sub.choices["simulate"]._actions if a.dest == "set").help
+    for sc in SCENARIOS.values():
+        block = out.split(f"{sc.name}: ", 1)[1].split("\n\n", 1)[0]
+        for d in declared(sc.params):
+            assert f"    {d.name:10s} = {d.default_text()}" in block, (sc.name, d.name)
+            assert d.name in set_help
+    assert "[0 < a < 1]" in out
+
+
+def test_nd_run_needs_only_theta_star_and_h_star(tmp_path):
+    out = tmp_path / "m3.csv"
+    rc = cli.main(["simulate", "multivar", "--set", "theta_star=0.5,1,1.5", "--set", "H_star=-1,-1.2,-1.4",
+                   "--t-end", "0.05", "--backend", "c", "--out", str(out), "--quiet"])
+    assert rc == 0
+    header, data = read_csv(out)
+    assert "theta_hat[3]" in header and "Gamma[3,3]" in header and data.shape[0] == 6
