@@ -7,7 +7,7 @@ pass it to ``simulate_fmu`` as ``output_interval`` to repeat the reference
 (``check_reference`` does; fmpy's cross-check runner derives the CS
 communication step from the DefaultExperiment instead). The inputs are slow
 signals (a few tenths of a hertz) sampled every 0.01 s and interpolated
-linearly by fmpy, so 2 ms steps resolve them; the FMUs keep their internal
+linearly by fmpy, so 1 ms steps resolve them; the FMUs keep their internal
 RK4 step dt = 1e-4 s.
 
 fmpy's ``read_csv`` splits the header at every comma, so variables whose
@@ -21,8 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-REF_STOP = 10.0
-REF_STEP = 2e-3                  # 5001 rows: every _ref.csv stays under the Cross-Check limit of 1 MB
+REF_STOP = 4.0                   # < D = 5 s: y has no jump from the history; 4001 rows, every file < 1 MB
+REF_STEP = 1e-3
 IN_DT = 0.01
 REL_TOL = 1e-4
 

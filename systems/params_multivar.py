@@ -173,7 +173,9 @@ class MultivarKHV(PhaseStarts, Rebuildable):
         self.T = choose_T(self.T_star, 0.0, self.zeta0, self.xi0) if self.T is None else positive("T", self.T)
         check_time_scales(float(self.frequencies.min()), 0.0, self.T)
 
-    D = 0.0   # delay-free map (class constant, not a parameter)
+    D = 0.0   # delay-free map (class constants, not parameters): no history, no late start
+    start_delay = 0.0
+    map_history = "paper"
 
     def check_dt(self, dt):
         return check_dt(dt, float(self.frequencies.max()), {"T": self.T})

@@ -14,9 +14,9 @@ from fmu_build.models import model_names
 def test_fresh_run_matches_the_reference(fmu_dir, model):
     stem = fmu_dir / model
     opts = read_ref_opt_file(f"{stem}_ref.opt")
-    assert (opts["StartTime"], opts["StopTime"], opts["StepSize"]) == (0.0, 10.0, 2e-3)
+    assert (opts["StartTime"], opts["StopTime"], opts["StepSize"]) == (0.0, 4.0, 1e-3)
     ref = read_csv(f"{stem}_ref.csv")
-    assert ref.size == 5001 and ref.dtype.names[0] == "time"
+    assert ref.size == 4001 and ref.dtype.names[0] == "time"
     for suffix in ("_ref.csv", "_in.csv", "_ref.opt"):      # the Cross-Check limit per file
         assert Path(f"{stem}{suffix}").stat().st_size < 1_000_000, suffix
     inputs = read_csv(f"{stem}_in.csv")

@@ -19,7 +19,8 @@ def test_fmu_variables_come_from_the_declarations():
     unit = {d.name: d.unit for d in declared(ScalarKHV)}
     assert all(v.unit == unit[v.key] for v in params)
     plant = models.get_spec("DelayedQuadraticMap")
-    assert [v.key for v in plant.parameters][:5] == [d.name for d in declared(MapPlant, "plant")]
+    names = [d.name for d in declared(MapPlant, "plant")]
+    assert list(dict.fromkeys(v.key for v in plant.parameters))[:len(names)] == names
 
 
 def test_every_scenario_parameter_is_documented():

@@ -7,6 +7,7 @@ already imported under the bundle's name both make the instantiation fail.
 """
 from __future__ import annotations
 
+
 import json
 import shutil
 import sys
@@ -19,7 +20,7 @@ from fmu_build.build import build_fmu, source_root
 from fmu_build.master import CoSimError
 from fmu_helpers import Fmu
 
-Y0 = 5.0 - 0.4 * (-5.0 - 2.0) ** 2          # Q(theta_history) = -14.6
+Y0 = 5.0 - 0.4 * (-5.0 - 2.0) ** 2          # Q(theta_history) = -14.6 (map_history = "hold")
 
 
 def manifest(fmu):
@@ -45,8 +46,8 @@ def test_modified_build_runs_its_own_code_next_to_the_normal_one(fmu_dir, modifi
 
     normal = fmu_dir / "DelayedQuadraticMap.fmu"
     assert manifest(modified_plant)["package"] != manifest(normal)["package"]
-    a = Fmu(normal, "normal").init()
-    b = Fmu(modified_plant, "modified").init()
+    a = Fmu(normal, "normal").init(map_history="hold")      # y constant on [0, D)
+    b = Fmu(modified_plant, "modified").init(map_history="hold")
     try:
         assert a.get("y")[0] == pytest.approx(Y0)
         assert b.get("y")[0] == pytest.approx(Y0 + 1.0)
