@@ -16,7 +16,9 @@ initial history is the input theta assumed on [-D, 0); ``history`` says which:
     derivative is handed to the delay exactly (a omega cos(omega (s + D)) plus 0
     for a constant theta_history) so the Hermite buffer holds exact samples.
     ``a`` and ``omega`` are the controller's dither amplitude and frequency
-    (n-vectors for an n-input map, S_D,i = a_i sin(omega_i (s + D))).
+    (n-vectors for an n-input map, S_D,i = a_i sin(omega_i (s + D))). ``dither_D``
+    (default D) is the controller's phase advance when the plant's delay D differs
+    from the one the controller assumes: the history is then a sin(omega (s + dither_D)).
 """
 from __future__ import annotations
 
@@ -80,7 +82,7 @@ class DelayedMap(Diagram):
 
     def __init__(self, D: float = 0.0, y_star=0.0, theta_star=0.0, H_star=-1.0,
                  theta_history=0.0, static_map: StaticMap | None = None, name: str = "plant",
-                 history: str = "hold", a=None, omega=None):
+                 history: str = "hold", a=None, omega=None, dither_D: float | None = None):
         super().__init__(name)
         D = check_positive("D", D, strict=False)
         history = check_map_history(history, "history")
@@ -93,7 +95,7 @@ class DelayedMap(Diagram):
             if history == "paper":
                 if shape and np.ndim(a) == 0:
                     a, omega = np.full(shape, float(a)), np.broadcast_to(omega, shape).astype(float)
-                hist, deriv = paper_history(theta_history, a, omega, D)
+                hist, deriv = paper_history(theta_history, a, omega, D if dither_D is None else dither_D)
                 delay = TransportDelay(D, shape=shape, history=hist, history_derivative=deriv)
             else:
                 delay = TransportDelay(D, shape=shape, history=theta_history)

@@ -20,6 +20,8 @@ from blocks import Diagram
 from blocks.dither import Dither
 
 from .params import ScalarKHV
+from .plants import map_plant, measured
+from .practice_params import bounds_of_theta_hat
 from .wiring import khv_diagram, loop_with_map
 
 
@@ -27,11 +29,19 @@ def khv_controller(p: ScalarKHV) -> Diagram:
     """Controller subsystem: input y; outputs theta, theta_hat, z, Gamma, H_hat."""
     return khv_diagram("khv", Dither(p.a, p.omega, D=p.D, t_start=p.start_delay), T=p.T, D=p.D,
                        zeta0=p.zeta0, xi0=p.xi0, theta0=p.theta0, z0=p.z0, Gamma0=p.Gamma0,
-                       H_hat0=p.H_hat0, start_delay=p.start_delay)
+                       H_hat0=p.H_hat0, start_delay=p.start_delay, theta_bounds=bounds_of_theta_hat(p))
 
 
 def closed_loop(p: ScalarKHV, controller: Diagram | None = None) -> Diagram:
-    """Controller + DelayedMap plant y = Q(theta(t - D)); exports the monitors and y."""
+    """Controller + DelayedMap plant y = Q(theta(t - D)); exports the monitors and y.
+
+    p.D_plant != D: the plant's delay is D_plant; p.noise > 0: noise on y (docs/practice.md).
+    """
+    plant = None
+    if p.D_plant != p.D or p.noise > 0:
+        plant = measured(map_plant(p.D_plant, p.y_star, p.theta_star, p.H_star, p.theta0, p.map_history,
+                                   p.a, p.omega, dither_D=p.D,
+                                   name="process" if p.noise > 0 else "plant"), p)
     return loop_with_map("khv_loop", controller if controller is not None else khv_controller(p),
                          D=p.D, y_star=p.y_star, theta_star=p.theta_star, H_star=p.H_star,
-                         theta_history=p.theta0, history=p.map_history, a=p.a, omega=p.omega)
+                         theta_history=p.theta0, history=p.map_history, a=p.a, omega=p.omega, plant=plant)

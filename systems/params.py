@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 from blocks.delayed_map import MAP_HISTORIES, check_map_history
 
+from . import practice_params as pp
 from .declare import param
 from .design import SettleTimes, alt_settle_factor, choose_T, delta_phase, pulses_before, settle_times
 from .validate import (MAX_CONDITION, MIN_STEPS_PER_DITHER_PERIOD, TIME_SCALE_RATIO, Rebuildable,
@@ -123,11 +124,20 @@ class ScalarKHV(PhaseStarts, Rebuildable):
                                    "whose history is 'hold', start_delay = D keeps the prescribed times, "
                                    "shifted by start_delay (the dither runs from t = 0, the states rest "
                                    "at their initial values until then)")
+    theta_min: float = pp.theta_min(fmu=C)
+    theta_max: float = pp.theta_max(fmu=C)
+    noise: float = pp.noise()
+    seed: int = pp.seed()
+    noise_dt: float = pp.noise_dt()
+    D_plant: float | None = pp.d_plant()
 
     def __post_init__(self):
         self._capture()
         check_scalar_newton(self, ("T_star", "theta0", "z0", "y_star", "theta_star", "H_star"))
         check_start(self)
+        pp.check_bounds(self)
+        pp.check_noise(self)
+        pp.check_d_plant(self)
         self.zeta0 = circle("zeta0", self.zeta0)
         self.xi0 = circle("xi0", self.xi0)
         if self.T is None:
@@ -140,7 +150,8 @@ class ScalarKHV(PhaseStarts, Rebuildable):
 
     def check_dt(self, dt, dither: bool = True):
         """dither=False: for the averaged system, which has no dither to resolve."""
-        return check_dt(dt, self.omega if dither else None, {"D": self.D, "T": self.T, "2T": 2 * self.T})
+        return check_dt(dt, self.omega if dither else None, {"D": self.D, "T": self.T, "2T": 2 * self.T,
+                                                              "D_plant": self.D_plant, **pp.noise_delays(self)})
 
 
 # --- scalar exponential baseline --------------------------------------------------
@@ -309,9 +320,13 @@ class MapPlant(Rebuildable):
     a: float = param(0.5, fmu=P, doc="dither amplitude of the 'paper' history (the controller's a)")
     omega: float = param(1000.0, unit="rad/s", fmu=P,
                          doc="dither frequency of the 'paper' history (the controller's omega)")
+    noise: float = pp.noise(fmu=P)
+    seed: int = pp.seed(fmu=P)
+    noise_dt: float = pp.noise_dt(fmu=P)
 
     def __post_init__(self):
         self._capture()
+        pp.check_noise(self)
         self.D = nonnegative("D", self.D)
         for name in ("y_star", "theta_star", "H_star", "theta_history"):
             setattr(self, name, finite(name, getattr(self, name)))
@@ -320,4 +335,4 @@ class MapPlant(Rebuildable):
             self.a, self.omega = finite("a", self.a), finite("omega", self.omega)
 
     def check_dt(self, dt):
-        return check_dt(dt, None, {"D": self.D})
+        return check_dt(dt, None, {"D": self.D, **pp.noise_delays(self)})

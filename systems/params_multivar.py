@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import practice_params as pp
 from .declare import param
 from .design import choose_T, dither_frequencies
 from .params import PhaseStarts
@@ -162,11 +163,18 @@ class MultivarKHV(PhaseStarts, Rebuildable):
                             doc="period T of the pulse gains (derived from T_star unless given)")
     H_hat0: object = param(None, kind="matrix", optional=True, bounds="invertible",
                            default_doc="inv(Gamma0)", doc="H_hat on [-2T, 0]: instead of Gamma0")
+    theta_min: object = pp.theta_min(kind="vector", fmu=C)
+    theta_max: object = pp.theta_max(kind="vector", fmu=C)
+    noise: float = pp.noise()
+    seed: int = pp.seed()
+    noise_dt: float = pp.noise_dt()
     frequencies: np.ndarray = field(init=False, repr=False, default=None)
 
     def __post_init__(self):
         self._capture()
         self.n = _common(self)
+        pp.check_bounds(self, self.n)
+        pp.check_noise(self)
         self.T_star = positive("T_star", self.T_star)
         self.zeta0 = circle("zeta0", self.zeta0)
         self.xi0 = circle("xi0", self.xi0)
@@ -176,7 +184,7 @@ class MultivarKHV(PhaseStarts, Rebuildable):
     D = 0.0   # delay-free map (class constant, not a parameter)
 
     def check_dt(self, dt):
-        return check_dt(dt, float(self.frequencies.max()), {"T": self.T})
+        return check_dt(dt, float(self.frequencies.max()), {"T": self.T, **pp.noise_delays(self)})
 
 
 @dataclass
@@ -250,9 +258,13 @@ class MultivarMapPlant(Rebuildable):
     theta_history: object = param(None, kind="vector", fmu=P, optional=True,
                                   default_doc="-1,2 (" + _FOLLOWS + ")",
                                   doc="input theta assumed on [-D, 0) (used when D > 0)")
+    noise: float = pp.noise(fmu=P)
+    seed: int = pp.seed(fmu=P)
+    noise_dt: float = pp.noise_dt(fmu=P)
 
     def __post_init__(self):
         self._capture()
+        pp.check_noise(self)
         n = self.n = np.asarray(self.theta_star, dtype=float).size
         ex = example(n)
         self.D = nonnegative("D", self.D)
@@ -264,4 +276,4 @@ class MultivarMapPlant(Rebuildable):
                                     else self.theta_history, n)
 
     def check_dt(self, dt):
-        return check_dt(dt, None, {"D": self.D})
+        return check_dt(dt, None, {"D": self.D, **pp.noise_delays(self)})

@@ -30,6 +30,7 @@ from .khv_scalar import closed_loop
 from .params import AltKHV, IntegratorDemo, ScalarExp, ScalarKHV
 from .declare import declared
 from .params_multivar import MultivarExp, MultivarKHV
+from .plant_dynamics import LagKHV, hammerstein_loop, wiener_loop
 
 LOOP_COLUMNS = ("theta_hat", "z", "Gamma", "H_hat", "y", "theta")
 ERROR_COLUMNS = ("theta_err", "z_err", "Gamma_err", "H_err")
@@ -81,6 +82,10 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
              "averaged error dynamics of the scalar KHV PT-ES (Figure 6)", dither=False),
     Scenario("averaged-exp", ScalarExp, averaged_exp, 100.0, 1e-4, ERROR_COLUMNS,
              "averaged error dynamics of the exponential baseline (Figure 6)", dither=False),
+    Scenario("hammerstein", LagKHV, hammerstein_loop, 100.0, 1e-4, LOOP_COLUMNS,
+             "scalar KHV PT-ES, Hammerstein plant: the paper's map, then the lag 1/(tau_lag s + 1)"),
+    Scenario("wiener", LagKHV, wiener_loop, 100.0, 1e-4, LOOP_COLUMNS,
+             "scalar KHV PT-ES, Wiener plant: the lag 1/(tau_lag s + 1), then the paper's map"),
 )}
 
 

@@ -26,6 +26,7 @@ from blocks.exp_z_filter import ExpZFilter
 from blocks.gamma_filter import GammaFilter
 from blocks.hessian_filter import HessianFilter
 from blocks.reciprocal import Reciprocal
+from blocks.saturating_integrator import SaturatingIntegrator
 from blocks.start_gate import StartGate
 from blocks.z_filter import ZFilter
 
@@ -119,7 +120,7 @@ def _expose_monitors(d: Diagram, H_hat_source: str):
 
 
 def khv_diagram(name: str, dither: Dither, *, T: float, D: float, zeta0, xi0, theta0, z0,
-                Gamma0, H_hat0, n=None, start_delay: float = 0.0) -> Diagram:
+                Gamma0, H_hat0, n=None, start_delay: float = 0.0, theta_bounds=None) -> Diagram:
     """KHV PT-ES controller subsystem: input y; outputs theta, theta_hat, z, Gamma, H_hat.
 
     start_delay > 0: the algorithm starts at t = start_delay (the remedy for a plant
@@ -129,6 +130,8 @@ def khv_diagram(name: str, dither: Dither, *, T: float, D: float, zeta0, xi0, th
     (Dither(..., t_start=start_delay)). Every state then rests at its initial value on
     [0, start_delay), and the delays fill with those constant values, as the constant
     initial functions say. start_delay = 0 builds exactly the paper's diagram.
+    theta_bounds (lo, hi): theta_hat is a SaturatingIntegrator kept in [lo, hi]
+    (actuator bounds with anti-windup, docs/practice.md); None: the paper's Integrator.
     """
     vec, mat = _shapes(n)
     d = Diagram(name)
@@ -140,7 +143,8 @@ def khv_diagram(name: str, dither: Dither, *, T: float, D: float, zeta0, xi0, th
     gains = add_pulse_gains(d, T, zeta0, xi0, start_delay)
     # Figure 5: the three filters and their delays
     d.add("z_filter", ZFilter(z0))
-    d.add("theta_hat", Integrator(theta0))
+    d.add("theta_hat", Integrator(theta0) if theta_bounds is None
+          else SaturatingIntegrator(theta0, *theta_bounds))
     d.add("z_T", TransportDelay(T, vec, history=z0))
     d.add("theta_hat_T", TransportDelay(T, vec, history=theta0))
     d.add("H_hat_filter", HessianFilter(H_hat0))
@@ -197,16 +201,18 @@ def exp_diagram(name: str, dither: Dither, *, D: float, theta0, z0, Gamma0, c, K
 
 
 def loop_with_map(name: str, controller: Diagram, *, D: float, y_star, theta_star, H_star,
-                  theta_history=0.0, history: str = "hold", a=None, omega=None) -> Diagram:
+                  theta_history=0.0, history: str = "hold", a=None, omega=None, plant=None) -> Diagram:
     """Controller + DelayedMap plant y = Q(theta(t - D)); exports the monitors and y.
+
+    plant: another plant block (input theta, output y) instead, e.g. from systems.plants.
 
     history "paper": theta on [-D, 0) is theta_history + a sin(omega (s + D)) (the dither
     ran before t = 0, as in the paper's RFDE); "hold": theta_history alone.
     """
     loop = Diagram(name)
     loop.add("ctrl", controller)
-    loop.add("plant", DelayedMap(D, y_star, theta_star, H_star, theta_history=theta_history,
-                                 history=history, a=a, omega=omega))
+    loop.add("plant", plant if plant is not None else DelayedMap(
+        D, y_star, theta_star, H_star, theta_history=theta_history, history=history, a=a, omega=omega))
     loop.connect("ctrl.theta", "plant.theta")
     loop.connect("plant.y", "ctrl.y")
     for out in MONITORS:
