@@ -13,6 +13,9 @@ def complete_description(root, spec, names: list):
     dependencies and InitialUnknowns."""
     used = set()
     for elem, v in zip(root.find("ModelVariables"), spec.variables):
+        real = elem.find("Real")
+        if real is not None and real.get("start") in ("inf", "-inf"):     # xs:double spelling
+            real.set("start", real.get("start").upper())
         if v.unit is not None and v.vtype == "Real":
             elem.find("Real").set("unit", v.unit)
             used.add(v.unit)

@@ -219,9 +219,12 @@ def multivar_controller_spec(n: int) -> ModelSpec:
                        MultivarKHV, khv_multivar_controller, MultivarKHV(**fixed), n, fixed, 60.0)
 
 
-def _plant(name, description, cls, p, n, stop):
-    """A plant FMU: input theta (n values), output y = Q(theta(t - D))."""
+def _plant(name, description, cls, p, n, stop, make=None):
+    """A plant FMU: input theta (n values), output y = Q(theta(t - D)) (+ noise when noise > 0).
+
+    make(q) -> (diagram, feedthrough, delay_only): another plant of the parameters q."""
     from blocks.delayed_map import DelayedMap
+    from systems.plants import measured
 
     v = parameter_vars(p, "plant", n)
     starts = np.ravel(p.theta_history)
@@ -234,10 +237,13 @@ def _plant(name, description, cls, p, n, stop):
         q = _make(cls, "plant", vals, {}, n)
         opts = _options(vals)
         dt = q.check_dt(opts.dt)
+        if make is not None:
+            plant, feedthrough, delay_only = make(q)
+            return Built(plant, dt, opts.input_mode, feedthrough, delay_only=delay_only)
         history = getattr(q, "map_history", "hold")      # the n-input plant has no choice: hold
         extra = {"history": "paper", "a": q.a, "omega": q.omega} if history == "paper" else {}
         plant = DelayedMap(q.D, q.y_star, q.theta_star, q.H_star, theta_history=q.theta_history, **extra)
-        return Built(plant, dt, opts.input_mode, q.D == 0, delay_only=q.D > 0)
+        return Built(measured(plant, q), dt, opts.input_mode, q.D == 0, delay_only=q.D > 0)
 
     return ModelSpec(name, description, "plant", "theta", n, ports, v, build, (0.0, stop, 1e-4))
 
@@ -257,11 +263,26 @@ def multivar_plant_spec(n: int) -> ModelSpec:
                   MultivarMapPlant, MultivarMapPlant(theta_star=example(n)["theta_star"]), n, 60.0)
 
 
+def dynamic_plant_spec(kind: str) -> ModelSpec:
+    """HammersteinPlant (the map, then the lag) or WienerPlant (the lag, then the map)."""
+    from systems.plant_dynamics import LagMapPlant, dynamic_plant
+
+    def make(q):
+        return (dynamic_plant(kind, q, theta_history=q.theta_history), False,
+                kind == "hammerstein" and q.D > 0)
+    what = ("y = G[Q(theta(t - D))]: the paper's map, then" if kind == "hammerstein"
+            else "y = Q((G theta)(t - D)): the paper's map after")
+    return _plant(f"{kind.capitalize()}Plant", f"{kind.capitalize()} plant, {what} the lag "
+                  "G = 1/(tau_lag s + 1)", LagMapPlant, LagMapPlant(), 1, 100.0, make)
+
+
 # --- registry ---------------------------------------------------------------------------
 def get_spec(name: str) -> ModelSpec:
     """The spec of an FMU model by its name (``PTESController_n3`` etc.)."""
     fixed = {"PTESController": scalar_controller_spec, "ExpNewtonController": exp_controller_spec,
-             "DelayedQuadraticMap": scalar_plant_spec}
+             "DelayedQuadraticMap": scalar_plant_spec,
+             "HammersteinPlant": lambda: dynamic_plant_spec("hammerstein"),
+             "WienerPlant": lambda: dynamic_plant_spec("wiener")}
     if name in fixed:
         return fixed[name]()
     m = re.fullmatch(r"(PTESController|DelayedQuadraticMap)_n(\d+)", name)
