@@ -20,6 +20,8 @@ import numpy as np
 
 from blocks.oscillator import check_on_circle
 
+from .fmu_values import delta_phase_value, khv_bound, khv_period, phase_constant_value
+
 
 def delta_phase(s1: float, s2: float) -> float:
     """The paper's Delta(s1, s2) in (-1, 1] [eq:definition_variation_atan2_function].
@@ -36,15 +38,9 @@ def delta_phase(s1: float, s2: float) -> float:
     s1, s2 = float(s1), float(s2)
     if not (math.isfinite(s1) and math.isfinite(s2)):
         raise ValueError(f"delta_phase: (s1, s2) = ({s1!r}, {s2!r}) must be finite")
-    if s2 > 0:
-        return math.atan(s1 / s2) / math.pi
-    if s2 < 0:
-        return math.atan(s1 / s2) / math.pi + (1.0 if s1 >= 0 else -1.0)
-    if s1 > 0:
-        return 0.5
-    if s1 < 0:
-        return -0.5
-    raise ValueError("delta_phase: (s1, s2) = (0, 0) is not on the unit circle")
+    if s1 == 0 and s2 == 0:
+        raise ValueError("delta_phase: (s1, s2) = (0, 0) is not on the unit circle")
+    return delta_phase_value(s1, s2)
 
 
 def _phases(zeta0, xi0) -> tuple[float, float]:
@@ -57,7 +53,7 @@ def phase_constant(delta_zeta: float, delta_xi: float) -> int:
 
     A 1e-12 guard keeps a ratio that is an integer up to rounding on that integer.
     """
-    return 2 * math.ceil((4.0 - (2.0 * delta_xi - delta_zeta)) / 2.0 - 1e-12)
+    return int(phase_constant_value(delta_zeta, delta_xi))
 
 
 def min_T_star(D: float, zeta0=(0.0, 1.0), xi0=(0.0, 1.0)) -> float:
@@ -79,12 +75,12 @@ def choose_T(T_star: float, D: float = 0.0, zeta0=(0.0, 1.0), xi0=(0.0, 1.0)) ->
         raise ValueError(f"T_star = {T_star!r} must be finite and > 0")
     dz, dx = _phases(zeta0, xi0)
     c = phase_constant(dz, dx)
-    bound = (2.0 - dz + c) * D
+    bound = khv_bound(D, dz, c)
     if D > 0 and not T_star > bound:
         raise ValueError(
             f"T_star = {T_star!r} is too small: [eq:restriction_choice_T_star] requires "
             f"T_star > (2 - delta_zeta + c) D = (2 - {dz:g} + {c}) * {D:g} = {bound:g}")
-    return (2.0 * D + T_star) / (4.0 - dz + c)
+    return khv_period(T_star, D, dz, c)
 
 
 @dataclass(frozen=True)
