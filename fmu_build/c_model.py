@@ -134,7 +134,7 @@ def python_state(spec, values: dict, t0: float = 0.0):
     return lay, F, built, P, derived(spec, P)
 
 
-def _match(samples: list, W: list) -> tuple:
+def _match(samples: list, W: list, seen: dict | None = None) -> tuple:
     """('p' | 'v', index) or ('c', value) explaining the entry values ``samples`` across probes."""
     hits = []
     for kind, k in [("p", k) for k in range(len(W[0][0]))] + [("v", k) for k in range(len(W[0][1]))]:
@@ -150,6 +150,12 @@ def _match(samples: list, W: list) -> tuple:
     varying = [h for h in hits if len({(P if h[0] == "p" else V)[h[1]] for P, V in W}) > 1]
     if len(varying) == 1:
         return varying[0]
+    if len(varying) > 1 and seen is not None and all(h[0] == "p" for h in varying):
+        # entries that every valid parameter set makes equal (a symmetric H_star): taken in
+        # order, which is the identity for the values the checks accept
+        k = seen.get(tuple(varying), 0)
+        seen[tuple(varying)] = k + 1
+        return varying[k % len(varying)]
     if len(varying) > 1:
         raise CModelError(f"ambiguous: the entry equals {varying} in every probe")
     if const:
@@ -165,10 +171,10 @@ def mapping(spec):
         if r[0].otf != lay.otf or r[0].delays != lay.delays:
             raise CModelError(f"{spec.name}: the probes change the layout")
     W = [(r[3], r[4]) for r in runs]
-    entries = []
+    entries, seen = [], {}
     for j in range(lay.otf):
         try:
-            entries.append(_match([r[1][j] for r in runs], W))
+            entries.append(_match([r[1][j] for r in runs], W, seen))
         except CModelError as e:
             raise CModelError(f"{spec.name}: F[{j}] (before the time slots): {e}") from None
     hist = []

@@ -1,6 +1,6 @@
 """The `ptes` entry point: the systems commands (systems.cli) and the FMU ones below.
 
-    ptes fmu build [--out DIR] [--dim N] [--with-ref] [--jobs J]
+    ptes fmu build [--target python|c] [--out DIR] [--dim N] [--with-ref] [--jobs J]
     ptes cosim --controller F.fmu --plant F.fmu [--t-end S] [--step S] [--out FILE.csv] [--plot FILE.png]
     ptes cosim --ssp FILE.ssp [...]
     ptes demo --out DIR
@@ -26,6 +26,16 @@ def cmd_fmu_build(args) -> int:
     from .build import build_all
 
     log = (lambda m: None) if args.quiet else print
+    if args.target == "c":
+        from .c_build import build_all_c
+
+        paths = build_all_c(args.out, dim=args.dim, log=log)
+        if args.with_ref:
+            from .crosscheck import write_reference
+            for p in [q for q in paths if q.suffix == ".fmu"]:
+                for f in write_reference(p):
+                    log(f"wrote {f}")
+        return 0
     build_all(args.out, dim=args.dim, with_ref=args.with_ref, jobs=args.jobs, log=log)
     return 0
 
@@ -116,6 +126,9 @@ def register(sub) -> None:
     b = fsub.add_parser("build", help="build the FMUs and KHVClosedLoop.ssp",
                         description="Build PTESController, PTESController_n<N>, DelayedQuadraticMap, "
                                     "DelayedQuadraticMap_n<N>, ExpNewtonController and KHVClosedLoop.ssp.")
+    b.add_argument("--target", choices=("python", "c"), default="python",
+                   help="python: pythonfmu FMUs (default); c: standalone C FMUs, no Python inside "
+                        "(docs/fmu.md section 10)")
     b.add_argument("--out", default="dist/fmu", metavar="DIR", help="output folder (default dist/fmu)")
     b.add_argument("--dim", type=int, default=2, metavar="N", help="size of the multivariable FMUs (default 2)")
     b.add_argument("--with-ref", action="store_true",

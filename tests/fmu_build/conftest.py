@@ -89,3 +89,13 @@ def scalar_cosim(fmu_dir):
 
     sim = controller_plant(fmu_dir / "PTESController.fmu", fmu_dir / "DelayedQuadraticMap.fmu")
     return sim.run(100.0, 1e-4, every=100)
+
+
+@pytest.fixture(scope="session")
+def c_fmu_dir(tmp_path_factory) -> Path:
+    """The standalone C FMUs (``ptes fmu build --target c``), built once per session (~10 s)."""
+    from fmu_build.c_build import build_all_c
+
+    d = tmp_path_factory.mktemp("cfmu")
+    build_all_c(d, dim=2, log=lambda m: None)
+    return d

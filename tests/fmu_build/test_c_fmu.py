@@ -1,0 +1,229 @@
+"""The standalone C FMUs (``ptes fmu build --target c``): conformance, no Python inside, the
+paper's loop from a C host, agreement with the native run, states, refusals, messages."""
+from __future__ import annotations
+
+import math
+import re
+import shutil
+import subprocess
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy.fmi1 import FMICallException
+
+from fmu_build import models
+from fmu_helpers import Fmu
+
+NAMES = models.model_names(2)
+HERE = Path(__file__).resolve().parent
+
+
+def _unzip(fmu: Path, dest: Path) -> Path:
+    if not dest.exists():
+        with zipfile.ZipFile(fmu) as z:
+            z.extractall(dest)
+    return dest
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_validates_and_needs_only_libc_libm(c_fmu_dir, name, tmp_path):
+    from fmpy.validation import validate_fmu
+
+    fmu = c_fmu_dir / f"{name}.fmu"
+    assert validate_fmu(str(fmu)) == []
+    d = _unzip(fmu, tmp_path / name)
+    md = (d / "modelDescription.xml").read_text()
+    assert 'needsExecutionTool="false"' in md and "<SourceFiles>" in md
+    so = d / "binaries" / "linux64" / f"{name}.so"
+    undef = subprocess.run(["nm", "-D", "--undefined-only", str(so)], capture_output=True, text=True).stdout
+    assert not re.search(r"\bPy", undef), undef
+    needed = re.findall(r"\(NEEDED\).*\[(.*)\]", subprocess.run(["readelf", "-d", str(so)], capture_output=True,
+                                                                  text=True).stdout)
+    assert set(needed) <= {"libc.so.6", "libm.so.6"}, needed
+    exported = subprocess.run(["nm", "-D", "--defined-only", str(so)], capture_output=True, text=True).stdout
+    assert all(line.split()[-1].startswith("fmi2") for line in exported.splitlines() if line.strip())
+
+
+def _guid(d: Path) -> str:
+    return re.search(r'guid="([^"]+)"', (d / "modelDescription.xml").read_text()).group(1)
+
+
+def test_c_host_runs_the_paper_loop_without_python(c_fmu_dir, tmp_path):
+    """A C program dlopens both FMUs (no Python in the process) and runs 0-100 s at h = 1e-4."""
+    cc = shutil.which("cc") or shutil.which("gcc")
+    host = tmp_path / "c_host"
+    subprocess.run([cc, "-std=c99", "-D_POSIX_C_SOURCE=200809L", "-O2", "-Wall", "-Wextra", "-Werror", "-o",
+                    str(host), str(HERE / "c_host.c"), "-ldl", "-lm"], check=True)
+    c = _unzip(c_fmu_dir / "PTESController.fmu", tmp_path / "c")
+    p = _unzip(c_fmu_dir / "DelayedQuadraticMap.fmu", tmp_path / "p")
+    cs, ps = models.get_spec("PTESController"), models.get_spec("DelayedQuadraticMap")
+    vr = lambda spec, n: str([v.name for v in spec.variables].index(n))
+    proc = subprocess.run([str(host), str(c / "binaries/linux64/PTESController.so"), _guid(c),
+                           str(p / "binaries/linux64/DelayedQuadraticMap.so"), _guid(p),
+                           vr(cs, "y"), vr(cs, "theta"), vr(cs, "theta_hat"), vr(cs, "Gamma"),
+                           vr(ps, "theta"), vr(ps, "y"), "100", "1e-4"], capture_output=True, text=True)
+    out = dict(line.split() for line in proc.stdout.splitlines())
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert float(out["theta_hat_err"]) <= 2e-3 and float(out["Gamma_err"]) <= 1e-3
+
+
+def _native(loop, t_end, record):
+    from blocks import Simulator
+    return Simulator(loop, dt=1e-4).simulate(t_end, record=record, every=10)
+
+
+def test_scalar_loop_agrees_with_native(c_fmu_dir):
+    from fmu_build.master import controller_plant
+    from systems.khv_scalar import closed_loop
+    from systems.params import ScalarKHV
+
+    res = controller_plant(c_fmu_dir / "PTESController.fmu", c_fmu_dir / "DelayedQuadraticMap.fmu").run(
+        2.0, 1e-4, every=10)
+    nat = _native(closed_loop(ScalarKHV()), 2.0, ["theta_hat", "Gamma", "z", "H_hat", "y"])
+    for k in ("theta_hat", "Gamma", "z", "H_hat"):
+        assert np.max(np.abs(res[f"ctrl.{k}"] - nat[k])) <= 1e-9, k
+    assert np.max(np.abs(res["plant.y"] - nat["y"])) <= 1e-9
+
+
+def test_multivar_loop_agrees_with_native(c_fmu_dir):
+    from fmu_build.master import controller_plant
+    from systems.khv_multivar import closed_loop
+    from systems.params_multivar import MultivarKHV
+
+    res = controller_plant(c_fmu_dir / "PTESController_n2.fmu", c_fmu_dir / "DelayedQuadraticMap_n2.fmu").run(
+        1.0, 1e-4, every=10)
+    nat = _native(closed_loop(MultivarKHV(omega=10.0)), 1.0, ["theta_hat", "Gamma"])
+    assert np.max(np.abs(np.ravel(res["ctrl.theta_hat"]) - np.ravel(nat["theta_hat"]))) <= 1e-9
+    assert np.max(np.abs(np.ravel(res["ctrl.Gamma"]) - np.ravel(nat["Gamma"]))) <= 1e-9
+
+
+def test_state_round_trip_is_bit_identical_and_instances_independent(c_fmu_dir):
+    path = c_fmu_dir / "PTESController.fmu"
+    a, b = Fmu(path, "a").init(), Fmu(path, "b").init(T_star=45.0)
+    try:
+        def run(f, k0, n):
+            out = []
+            for k in range(k0, k0 + n):
+                f.set("y", math.sin(1e-3 * k))
+                f.slave.doStep(k * 1e-4, 1e-4)
+                out.append(f.get("theta", "Gamma", "z"))
+            return out
+        run(a, 0, 300)
+        state = a.slave.getFMUstate()
+        data = a.slave.serializeFMUstate(state)
+        first = run(a, 300, 200)
+        a.slave.setFMUstate(state)
+        assert run(a, 300, 200) == first
+        s2 = b.slave.deSerializeFMUstate(data)           # into an instance with other parameters
+        b.slave.setFMUstate(s2)
+        assert run(b, 300, 200) == first
+        with pytest.raises(FMICallException):
+            b.slave.deSerializeFMUstate(data[:-3] + b"xyz" if False else data[:100])
+        assert "the serialized state is invalid" in b.text()
+        a.slave.freeFMUstate(state)
+    finally:
+        a.close()
+        b.close()
+
+
+
+
+def test_refusals_give_fmi2Error_with_the_python_messages(c_fmu_dir):
+    f = Fmu(c_fmu_dir / "PTESController.fmu").init()
+    try:
+        cases = [(lambda: f.slave.exitInitializationMode(), 3,
+                  "fmi2ExitInitializationMode is not allowed in stepping mode (only in initialization mode)"),
+                 (lambda: f.set("T_star", 45.0), 3, "parameter T_star is fixed: it can be set only before "
+                  "fmi2ExitInitializationMode (refused 45.0; it stays 40.0)"),
+                 (lambda: f.slave.setReal([f.vr["theta"]], [1.0]), 3, "output theta cannot be set"),
+                 (lambda: f.slave.getReal([0xFFFFFFFF]), 3, "unknown value reference 4294967295 (this FMU has 0..18)"),
+                 (lambda: f.slave.getReal([f.vr["input_mode"]]), 3, "input_mode (value reference 12) is a String "
+                  "variable, not a Real one: use fmi2Get/SetString"),
+                 (lambda: f.slave.doStep(1.0, 1e-4), 2, "doStep(t = 1.0, h = 0.0001) rejected: the step starts at "
+                  "t = 1.0 but the FMU is at t = 0.0 (doStep must start at the last communication point)")]
+        for call, status, msg in cases:
+            with pytest.raises(FMICallException) as e:
+                call()
+            assert e.value.status == status
+            assert f.messages[-1][1] == msg
+        f.slave.doStep(0.0, 1e-4)                          # nothing changed: still steps
+    finally:
+        f.close()
+
+
+BAD = [("PTESController", {"a": 1.5}), ("PTESController", {"T_star": 10.0}), ("PTESController", {"omega": 0.5}),
+       ("PTESController", {"dt": 0.01}), ("PTESController", {"Gamma0": 0.0}), ("PTESController", {"zeta0_1": 0.5}),
+       ("PTESController", {"theta0": math.nan}), ("PTESController", {"D": -1.0}),
+       ("PTESController", {"input_mode": "linear"}), ("ExpNewtonController", {"K": 0.2}),
+       ("ExpNewtonController", {"w_r": -1.0}), ("DelayedQuadraticMap", {"dt": 6.0}),
+       ("PTESController_n2", {"a[2]": -0.5}), ("PTESController_n2", {"Gamma0[1,1]": 0.0, "Gamma0[2,2]": 0.0}),
+       ("PTESController_n2", {"Gamma0[1,1]": 1.0, "Gamma0[1,2]": 1.0, "Gamma0[2,1]": 1.0, "Gamma0[2,2]": 1.0}),
+       ("PTESController_n2", {"omega": 0.01}), ("DelayedQuadraticMap_n2", {"H_star[1,2]": 3.0})]
+
+
+@pytest.mark.parametrize("name,bad", BAD, ids=[f"{n}-{'-'.join(b)}" for n, b in BAD])
+def test_bad_parameters_same_message_as_python(c_fmu_dir, name, bad):
+    spec = models.get_spec(name)
+    vals = {v.name: v.start for v in spec.parameters}
+    vals.update(bad)
+    with pytest.raises(ValueError) as e:
+        spec.build(models.collect(spec, vals))
+    expected = f"invalid parameter: {e.value} (fmi2ExitInitializationMode)"
+    f = Fmu(c_fmu_dir / f"{name}.fmu")
+    try:
+        with pytest.raises(FMICallException) as err:
+            f.init(**bad)
+        assert err.value.status == 3                     # fmi2Error
+        if "singular" in expected:                        # the condition number differs in its digits
+            expected = expected.split("(condition number")[0]
+            assert f.messages[-1][1].startswith(expected)
+        else:
+            assert f.messages[-1][1] == expected
+    finally:
+        f.close()
+
+
+def test_structural_parameter_refused(c_fmu_dir):
+    f = Fmu(c_fmu_dir / "DelayedQuadraticMap.fmu")
+    try:
+        f.slave.setupExperiment(startTime=0.0)
+        f.slave.enterInitializationMode()
+        with pytest.raises(FMICallException) as e:
+            f.set("D", 0.0)
+        assert e.value.status == 3 and "structural" in f.messages[-1][1] and "D = 0.0" in f.messages[-1][1]
+        f.set("D", 2.0)                                   # another D > 0 is fine
+        f.slave.exitInitializationMode()
+    finally:
+        f.close()
+
+
+def test_fmpy_compile_rebuilds_from_sources(c_fmu_dir, tmp_path):
+    if shutil.which("cmake") is None:
+        pytest.skip("cmake is not installed (fmpy compile needs it)")
+    from fmpy.build import build_platform_binary
+    from fmpy.validation import validate_fmu
+
+    d = _unzip(c_fmu_dir / "DelayedQuadraticMap.fmu", tmp_path / "src")
+    so = d / "binaries" / "linux64" / "DelayedQuadraticMap.so"
+    so.unlink()
+    build_platform_binary(d, build_dir=tmp_path / "build")
+    assert so.is_file()
+    assert validate_fmu(str(d)) == []
+    f = Fmu(str(d)).init()
+    f.slave.doStep(0.0, 1e-4)
+    assert f.get("y")[0] == pytest.approx(5.0 - 0.4 * 49.0)
+    f.close()
+
+
+def test_win64_cross_build(tmp_path):
+    from fmu_build.c_build import MINGW, build_c_fmu
+
+    if shutil.which(MINGW) is None:
+        pytest.skip(f"{MINGW} is not installed (Debian package gcc-mingw-w64-x86-64); the win64 binary "
+                    "is built only where it is")
+    fmu = build_c_fmu("DelayedQuadraticMap", tmp_path, win64=True)
+    with zipfile.ZipFile(fmu) as z:
+        dll = z.read("binaries/win64/DelayedQuadraticMap.dll")
+    assert dll[:2] == b"MZ"
