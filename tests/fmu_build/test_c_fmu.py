@@ -89,14 +89,16 @@ def test_scalar_loop_agrees_with_native(c_fmu_dir):
 
 def test_multivar_loop_agrees_with_native(c_fmu_dir):
     from fmu_build.master import controller_plant
-    from systems.khv_multivar import closed_loop
+    from systems.khv_multivar import multivar_closed_loop as closed_loop
     from systems.params_multivar import MultivarKHV
 
     res = controller_plant(c_fmu_dir / "PTESController_n2.fmu", c_fmu_dir / "DelayedQuadraticMap_n2.fmu").run(
         1.0, 1e-4, every=10)
     nat = _native(closed_loop(MultivarKHV(omega=10.0)), 1.0, ["theta_hat", "Gamma"])
-    assert np.max(np.abs(np.ravel(res["ctrl.theta_hat"]) - np.ravel(nat["theta_hat"]))) <= 1e-9
-    assert np.max(np.abs(np.ravel(res["ctrl.Gamma"]) - np.ravel(nat["Gamma"]))) <= 1e-9
+    for i in range(2):
+        assert np.max(np.abs(res[f"ctrl.theta_hat[{i + 1}]"] - nat["theta_hat"][:, i])) <= 1e-9
+        for j in range(2):
+            assert np.max(np.abs(res[f"ctrl.Gamma[{i + 1},{j + 1}]"] - nat["Gamma"][:, i, j])) <= 1e-9
 
 
 def test_state_round_trip_is_bit_identical_and_instances_independent(c_fmu_dir):
@@ -208,10 +210,16 @@ def test_fmpy_compile_rebuilds_from_sources(c_fmu_dir, tmp_path):
     d = _unzip(c_fmu_dir / "DelayedQuadraticMap.fmu", tmp_path / "src")
     so = d / "binaries" / "linux64" / "DelayedQuadraticMap.so"
     so.unlink()
+    (tmp_path / "build").mkdir()
     build_platform_binary(d, build_dir=tmp_path / "build")
     assert so.is_file()
     assert validate_fmu(str(d)) == []
-    f = Fmu(str(d)).init()
+    rebuilt = tmp_path / "DelayedQuadraticMap.fmu"
+    with zipfile.ZipFile(rebuilt, "w") as z:
+        for x in sorted(d.rglob("*")):
+            if x.is_file():
+                z.write(x, x.relative_to(d).as_posix())
+    f = Fmu(rebuilt).init()
     f.slave.doStep(0.0, 1e-4)
     assert f.get("y")[0] == pytest.approx(5.0 - 0.4 * 49.0)
     f.close()
