@@ -235,3 +235,45 @@ def test_win64_cross_build(tmp_path):
     with zipfile.ZipFile(fmu) as z:
         dll = z.read("binaries/win64/DelayedQuadraticMap.dll")
     assert dll[:2] == b"MZ"
+
+
+def test_ssp_of_c_fmus_in_fmpy_and_libcosim(c_fmu_dir, tmp_path):
+    """KHVClosedLoop.ssp of the C FMUs: fmpy's simulate_ssp, and libcosim in a child process
+    (the C FMUs need no hostfix), both against the native loop over the first 10 s."""
+    import sys
+
+    from fmpy.ssp.simulation import simulate_ssp
+    from systems.khv_scalar import closed_loop
+    from systems.params import ScalarKHV
+
+    ssp = c_fmu_dir / "KHVClosedLoop.ssp"
+    res = simulate_ssp(str(ssp), start_time=0.0, stop_time=10.0, step_size=1e-4)
+    nat = Simulator_run(closed_loop(ScalarKHV()), 10.0)
+    th = np.interp(nat.t, res["time"], res["ctrl.theta_hat"])      # fmpy's first step sees y = 0
+    assert np.max(np.abs(th - nat["theta_hat"])) < 1e-3
+    pytest.importorskip("libcosimpy")
+    out = tmp_path / "run.npz"
+    subprocess.run([sys.executable, str(HERE / "libcosim_run.py"), str(ssp), "10", str(out)], check=True, timeout=300)
+    lc = np.load(out)
+    from fmu_build.master import controller_plant
+    ours = controller_plant(c_fmu_dir / "PTESController.fmu", c_fmu_dir / "DelayedQuadraticMap.fmu").run(
+        10.0, 1e-4, every=100)                            # the same Jacobi stepping as libcosim
+    idx = np.searchsorted(ours.t, lc["t"] - 1e-9)
+    assert np.max(np.abs(lc["theta_hat"] - ours["ctrl.theta_hat"][idx])) <= 1e-9
+    assert np.max(np.abs(lc["Gamma"] - ours["ctrl.Gamma"][idx])) <= 1e-9
+    idx = np.searchsorted(nat.t, lc["t"] - 1e-9)
+    assert np.max(np.abs(lc["theta_hat"] - nat["theta_hat"][idx])) <= 1e-4
+
+
+def Simulator_run(loop, t_end):
+    from blocks import Simulator
+    return Simulator(loop, dt=1e-4).simulate(t_end, record=["theta_hat", "Gamma"], every=100)
+
+
+def test_c_and_pythonfmu_fmus_agree(c_fmu_dir, fmu_dir):
+    from fmu_build.master import controller_plant
+
+    runs = [controller_plant(d / "PTESController.fmu", d / "DelayedQuadraticMap.fmu").run(0.5, 1e-4, every=10)
+            for d in (c_fmu_dir, fmu_dir)]
+    for k in ("ctrl.theta_hat", "ctrl.Gamma", "ctrl.z", "plant.y"):
+        assert np.max(np.abs(runs[0][k] - runs[1][k])) <= 1e-9, k
