@@ -57,10 +57,11 @@ def parse_assignments(items, option: str = "--set", qualified: bool = False,
 class Progress:
     """A one-line progress bar on stderr, redrawn at most 10 times a second.
 
-    ``bar(t, t_end)`` for a run over [t0, t_end] (t0 = 0 unless given)."""
+    ``bar(t, t_end)`` for a run over [t0, t_end] (t0 = 0 unless given); with ``unit``
+    (e.g. "runs") it counts items instead: ``bar(done, total)`` shows "done/total runs"."""
 
-    def __init__(self, label: str, width: int = 30, t0: float = 0.0):
-        self.label, self.width, self.t0 = label, width, t0
+    def __init__(self, label: str, width: int = 30, t0: float = 0.0, unit: str | None = None):
+        self.label, self.width, self.t0, self.unit = label, width, t0, unit
         self.start = time.perf_counter()
         self.last = -1.0
 
@@ -74,8 +75,9 @@ class Progress:
         done = int(round(frac * self.width))
         elapsed = now - self.start
         eta = elapsed * (1 - frac) / frac if frac > 0 else float("nan")
+        where = f"{t:.0f}/{t_end:.0f} {self.unit}" if self.unit else f"t = {t:.4g}/{t_end:.4g} s"
         sys.stderr.write(f"\r{self.label} [{'#' * done}{'-' * (self.width - done)}] "
-                         f"{100 * frac:5.1f}%  t = {t:.4g}/{t_end:.4g} s  eta {eta:4.0f} s ")
+                         f"{100 * frac:5.1f}%  {where}  eta {eta:4.0f} s ")
         sys.stderr.flush()
 
     def close(self):
@@ -88,8 +90,8 @@ def progress_wanted(quiet: bool) -> bool:
     return not quiet and sys.stderr.isatty()
 
 
-def progress_bar(label: str, quiet: bool, t0: float = 0.0) -> Progress | None:
-    return Progress(label, t0=t0) if progress_wanted(quiet) else None
+def progress_bar(label: str, quiet: bool, t0: float = 0.0, unit: str | None = None) -> Progress | None:
+    return Progress(label, t0=t0, unit=unit) if progress_wanted(quiet) else None
 
 
 # --- output paths ---------------------------------------------------------------------
