@@ -100,21 +100,21 @@ def _plot_2d(plt, res, plan):
                              shading="nearest")
         s = settle.reshape(shape).T
         if np.isfinite(s).sum() >= 4 and np.nanmax(s) > np.nanmin(s):
-            cs = ax.contour(gx, gy, s, levels=6, colors="w", linewidths=0.8)
+            cs = ax.contour(gx, gy, s, levels=4, colors="w", linewidths=0.8)
             ax.clabel(cs, fmt="%.3g s", fontsize=7)
     else:
         mesh = ax.scatter(x, y, c=err, norm=norm, cmap="viridis", s=25)
         ok = np.isfinite(settle)
         if ok.sum() >= 4 and np.nanmax(settle) > np.nanmin(settle):
             try:
-                cs = ax.tricontour(x[ok], y[ok], settle[ok], levels=6, colors="k", linewidths=0.8)
+                cs = ax.tricontour(x[ok], y[ok], settle[ok], levels=4, colors="k", linewidths=0.8)
                 ax.clabel(cs, fmt="%.3g s", fontsize=7)
             except (ValueError, RuntimeError):                 # degenerate triangulation
                 pass
     if late.any():
         ax.plot(x[late], y[late], "rx", ms=6, label="not settled by the prescribed time "
                 "(or invalid)")
-        ax.legend(fontsize=7, loc="upper right")
+        ax.legend(fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 1.0), frameon=False)
     fig.colorbar(mesh, ax=ax, label="theta_err = max |theta_hat - theta*| after settle.theta")
     ax.set_xlabel(vx.name)
     ax.set_ylabel(vy.name)

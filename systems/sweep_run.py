@@ -109,7 +109,7 @@ def run_point(job: Job) -> dict:
 
 
 def warm(jobs) -> None:
-    """Build the kernel of each job's diagram (compiled or loaded once per process)."""
+    """Build and call the kernel of each job's diagram (compiled or loaded once per process)."""
     from blocks import Simulator
 
     from .scenarios import get
@@ -118,7 +118,8 @@ def warm(jobs) -> None:
         try:
             sc = get(job.scenario)
             p = sc.make_params(**job.overrides)
-            Simulator(sc.build(p), p.check_dt(sc.dt if job.dt is None else job.dt), backend=job.backend)
+            dt = p.check_dt(sc.dt if job.dt is None else job.dt)
+            Simulator(sc.build(p), dt, backend=job.backend).simulate(dt, record=RECORD)  # jit on 1st call
         except Exception:             # the run itself reports the error
             pass
 
