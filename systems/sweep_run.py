@@ -14,9 +14,11 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import signal
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 
 import numpy as np
@@ -124,6 +126,17 @@ def warm(jobs) -> None:
             pass
 
 
+class WorkerDied(OSError):
+    """A local worker process ended abruptly (killed, out of memory): exit status 1."""
+
+
+def _worker_start(jobs) -> None:
+    """A local worker ignores Ctrl-C (the terminal sends it to the whole process group): the
+    parent keeps the rows written and stops the workers. Then warm its kernels."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    warm(jobs)
+
+
 def shapes(jobs) -> list:
     """One job per distinct shape of the varied values (a new vector length or word may
     change the diagram; numbers never do)."""
@@ -155,12 +168,17 @@ def execute(jobs, on_row, workers: int = 1, dask=None) -> None:
     method = "fork" if sys.platform == "linux" else "spawn"
     ctx = multiprocessing.get_context(method)
     pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx,
-                               initializer=warm, initargs=(shapes(jobs),))
+                               initializer=_worker_start, initargs=(shapes(jobs),))
     try:
         futures = [pool.submit(run_point, job) for job in jobs]
         for fut in as_completed(futures):
             on_row(fut.result())
-    except BaseException:             # Ctrl-C: keep the rows written, drop the rest
+    except BrokenProcessPool as exc:
+        raise WorkerDied(f"a sweep worker process died ({exc}); the finished rows are kept: "
+                         "run the same command with --resume") from None
+    except BaseException:             # Ctrl-C: keep the rows written, stop the workers
+        for proc in list(getattr(pool, "_processes", {}).values()):
+            proc.terminate()
         pool.shutdown(wait=False, cancel_futures=True)
         raise
     pool.shutdown(wait=True)
