@@ -10,7 +10,9 @@ built before any timing):
   dask     sweep(dask=client) on a LocalCluster of 2 single-threaded worker processes
            on 127.0.0.1 (the cluster's start-up and the first kernel load in each
            worker are not timed: a long-lived cluster pays them once)
-Prints runs/s, the parallel efficiency at 2 workers (rate(2) / (2 rate(1)), target
+Prints runs/s; busy: the time the workers spent in runs over workers x wall time (1: the
+sweep machinery costs nothing between runs; below 1 on a loaded machine the workers
+wait for a core too); the parallel efficiency at 2 workers (rate(2) / (2 rate(1)), target
 >= 0.9), the Dask overhead (time(dask) / time(2 workers) - 1, target <= 10 %) and the
 peak resident memory per worker. A shared, noisy machine moves these numbers:
 repeat, and read them against `nproc` and the load.
@@ -57,12 +59,13 @@ def main(argv=None):
         p = sc.make_params(a=a)
         Simulator(sc.build(p), 1e-4, backend=args.backend).simulate(args.t_end, record=RECORD, every=100)
     times = {"single": time.perf_counter() - t}
-    mem = {"single": peak_mib()}
+    mem, busy = {"single": peak_mib()}, {"single": 1.0}
     with tempfile.TemporaryDirectory() as tmp:
         for label, kw in (("1 worker", {"workers": 1}), ("2 workers", {"workers": 2})):
             t = time.perf_counter()
-            sweep("scalar", vary, out=Path(tmp) / "s.csv", **kw, **common)
+            res = sweep("scalar", vary, out=Path(tmp) / "s.csv", **kw, **common)
             times[label] = time.perf_counter() - t
+            busy[label] = float(res["wall_s"].sum()) / (kw["workers"] * times[label])
         mem["1 worker"] = peak_mib()
         mem["2 workers"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
         try:
@@ -74,15 +77,16 @@ def main(argv=None):
                               dashboard_address=None) as cluster, Client(cluster) as client:
                 client.run(warm, [Job(0, "scalar", {}, args.t_end, None, None, 1e-2, args.backend)])
                 t = time.perf_counter()
-                sweep("scalar", vary, dask=client, out=Path(tmp) / "d.csv", **common)
+                res = sweep("scalar", vary, dask=client, out=Path(tmp) / "d.csv", **common)
                 times["dask"] = time.perf_counter() - t
+                busy["dask"] = float(res["wall_s"].sum()) / (2 * times["dask"])
                 rss = client.run(lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
                 mem["dask"] = max(rss.values())
     print(f"scalar example, {args.runs} runs of {args.t_end:g} s (dt = 1e-4, backend {args.backend}), "
           f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}:")
     for label, sec in times.items():
-        print(f"  {label:10s} {sec:7.2f} s  {args.runs / sec:6.2f} runs/s  peak RSS {mem[label]:6.0f} MiB"
-              + ("  (per worker)" if label in ("2 workers", "dask") else ""))
+        print(f"  {label:10s} {sec:7.2f} s  {args.runs / sec:6.2f} runs/s  busy {busy[label]:4.2f}  "
+              f"peak RSS {mem[label]:4.0f} MiB" + (" per worker" if label in ("2 workers", "dask") else ""))
     eff = times["1 worker"] / (2 * times["2 workers"])
     print(f"parallel efficiency at 2 workers: {eff:.2f} (target >= 0.9); 1 worker vs single Simulator "
           f"runs: {times['single'] / times['1 worker']:.2f}")
