@@ -110,8 +110,8 @@ def _read_done(path: Path, header: list, plan: Plan) -> dict:
                          f"sweep's ({','.join(header)}); use another --out or drop --resume")
     done, nvar = {}, len(plan.columns())
     for row in lines[1:]:
-        if len(row) != len(header):
-            continue
+        if len(row) != len(header) or not row[0].isdigit():
+            continue                                  # a damaged line: that run is run again
         run = int(row[0])
         want = [_text(v) for v in plan.flat(plan.points[run])] if run < len(plan.points) else None
         if want != row[1:1 + nvar]:
