@@ -12,11 +12,20 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install -q -e '.[test]'
 	touch $(STAMP)
 
-.PHONY: demo test bench
-demo: $(STAMP)
+# Debian packages: a C compiler (the C backend and the C FMUs) and the win64 cross-compiler
+# (the C FMUs' Windows binary); installed when missing and apt-get can be used, else a note
+DEBS := gcc gcc-mingw-w64-x86-64
+.PHONY: demo test bench debs
+debs:
+	@command -v cc >/dev/null && command -v x86_64-w64-mingw32-gcc >/dev/null || \
+	  { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(DEBS) >/dev/null; } || \
+	  echo "note: could not install $(DEBS); the C backend needs cc, the win64 build mingw"
+
+demo: debs $(STAMP)
 	$(BIN)/ptes demo --out out
 
-test: $(STAMP)
+test: debs $(STAMP)
 	$(BIN)/python -m pytest -q tests
 
 bench: $(STAMP)
