@@ -24,6 +24,9 @@ from blocks.engine.c_translate import D, I64, Arr, CTranslationError, Func, Unit
 from blocks.engine.cosim_kernel import buffer_size, cosim_prepare
 from blocks.engine.runtime import eval_inputs, record_row
 from blocks.exp_gamma_filter import ExpGammaFilter
+from blocks.measurement_noise import MeasurementNoise
+from blocks.saturating_integrator import SaturatingIntegrator
+from blocks.start_gate import StartGate
 from blocks.exp_z_filter import ExpZFilter
 from blocks.reciprocal import Reciprocal
 from blocks.step_signal import StepSignal
@@ -63,6 +66,10 @@ def _blocks():
         "StepSignal": StepSignal(0.5), "Sum1": Sum("-"), "Sum2": Sum("+-", (2,)), "Sum3": Sum("+-+"),
         "Sum4": Sum("++-+", 3), "Time": Time(), "VectorNorm2": VectorNorm(2), "VectorNorm3": VectorNorm(3),
         "ZFilter": ZFilter(0.1), "ZFilter3": ZFilter([0.1, 0.2, -0.3]),
+        "StartGate": StartGate(0.5), "StartGate0": StartGate(0.0),
+        "SaturatingIntegrator": SaturatingIntegrator(0.2, -0.5, 0.5),
+        "SaturatingIntegrator3": SaturatingIntegrator([0.0, 0.1, -0.1], [-1.0, -np.inf, -0.2], [1.0, 0.2, np.inf]),
+        "MeasurementNoise": MeasurementNoise(0.3, 12345, 1e-3), "DitherLate": Dither(0.2, 10.0, 5.0, t_start=1.5),
     }
 
 
@@ -100,6 +107,25 @@ def _compare(py_args, c_args, label):
         if isinstance(a, np.ndarray):
             np.testing.assert_allclose(b, a, rtol=1e-14, atol=0, err_msg=label)
             assert np.array_equal(np.isnan(a), np.isnan(b)), label
+
+
+def test_every_primitive_block_class_is_covered():
+    """Each Block subclass with maths of its own in blocks/*.py has a case above."""
+    import importlib
+    import pkgutil
+
+    import blocks
+    from blocks.diagram import Diagram
+
+    classes = set()
+    for mod in pkgutil.iter_modules(blocks.__path__):
+        m = importlib.import_module(f"blocks.{mod.name}")
+        classes |= {c for c in vars(m).values() if isinstance(c, type) and issubclass(c, blocks.Block)
+                    and c.__module__ == m.__name__ and not issubclass(c, Diagram)}
+    functions = {c for c in classes if c.output_fn or c.derivative_fn or c.project_fn
+                 or c.__name__ in ("LTISystem", "Product")}
+    covered = {type(b) for b in BLOCKS.values()}
+    assert functions - covered == set(), sorted(c.__name__ for c in functions - covered)
 
 
 @pytest.mark.parametrize("name", sorted(BLOCKS))
