@@ -29,14 +29,15 @@ def cmd_fmu_build(args) -> int:
     if args.target == "c":
         from .c_build import build_all_c
 
-        paths = build_all_c(args.out, dim=args.dim, log=log)
+        paths = build_all_c(args.out, dim=args.dim, names=args.model or None, log=log)
         if args.with_ref:
             from .crosscheck import write_reference
             for p in [q for q in paths if q.suffix == ".fmu"]:
                 for f in write_reference(p):
                     log(f"wrote {f}")
         return 0
-    build_all(args.out, dim=args.dim, with_ref=args.with_ref, jobs=args.jobs, log=log)
+    build_all(args.out, dim=args.dim, with_ref=args.with_ref, jobs=args.jobs, names=args.model or None,
+              log=log)
     return 0
 
 
@@ -164,6 +165,9 @@ def register(sub) -> None:
     b.add_argument("--dim", type=int, default=2, metavar="N", help="size of the multivariable FMUs (default 2)")
     b.add_argument("--with-ref", action="store_true",
                    help="also write FMI Cross-Check reference results next to each FMU")
+    b.add_argument("--model", action="append", default=[], metavar="NAME",
+                   help="build only this model (repeatable); also HammersteinPlant, WienerPlant, "
+                        "PTESController_n<N>, DelayedQuadraticMap_n<N>")
     b.add_argument("--jobs", type=int, default=2, metavar="J", help="parallel builds (default 2)")
     b.add_argument("--quiet", action="store_true")
     b.set_defaults(func=cmd_fmu_build)
