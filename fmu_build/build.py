@@ -28,12 +28,13 @@ from pathlib import Path
 from . import models
 
 #: bump when the bundle layout or the generated script changes (part of the hash)
-BUNDLE_FORMAT = "1"
+BUNDLE_FORMAT = "2"
 TOP_PACKAGES = ("blocks", "systems", "fmu_build")
 #: the parts of fmu_build an FMU needs at run time
 RUNTIME_FILES = ("fmu_build/__init__.py", "fmu_build/slave.py", "fmu_build/slave_state.py",
                  "fmu_build/fmi_guard.py", "fmu_build/description.py", "fmu_build/models.py",
-                 "fmu_build/bundle_check.py", "fmu_build/state_codec.py")
+                 "fmu_build/bundle_check.py", "fmu_build/state_codec.py",
+                 "fmu_build/hostfix.py", "fmu_build/kernel_ship.py")
 
 
 class BuildError(RuntimeError):
@@ -176,7 +177,10 @@ def stage(model: str, folder: Path, root: Path | None = None) -> tuple[Path, Pat
 
 
 _CHILD = r"""
-import sys
+import importlib, os, sys
+sys.path.insert(0, os.path.dirname(sys.argv[3]))
+ship = importlib.import_module(os.path.basename(sys.argv[3]) + ".fmu_build.kernel_ship")
+ship.ship(sys.argv[3], sys.argv[4])         # the C kernel of the default parameters, in resources/
 from pythonfmu.builder import FmuBuilder
 FmuBuilder.build_FMU(sys.argv[1], dest=sys.argv[2], project_files=[sys.argv[3]],
                      canGetAndSetFMUstate=True, canSerializeFMUstate=True)
@@ -192,7 +196,7 @@ def build_fmu(model: str, out_dir, root=None) -> Path:
         with _STAGE_LOCK:
             script, pkg_dir, _ = stage(model, Path(tmp), root)
         env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
-        proc = subprocess.run([sys.executable, "-c", _CHILD, str(script), str(dest), str(pkg_dir)],
+        proc = subprocess.run([sys.executable, "-c", _CHILD, str(script), str(dest), str(pkg_dir), model],
                               capture_output=True, text=True, env=env, cwd=tmp)
         if proc.returncode != 0 or not dest.is_file():
             raise BuildError(f"pythonfmu failed to build {model}:\n{proc.stdout}\n{proc.stderr}")

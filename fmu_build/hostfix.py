@@ -13,6 +13,12 @@ loads scipy's libgfortran; valgrind points at ``finalizePythonInterpreter``).
 still healthy. Afterwards the static pointer is empty, so both exit paths are
 no-ops. Only libraries found under a ``binaries/<platform>/`` folder that
 export that symbol are touched.
+
+The FMUs call ``install_in_python_host()`` themselves when their slave module is first
+imported (``fmu_build.slave``), so no host needs to know about this: ``fmpy simulate``
+or any Python script exits 0. Only in a Python host, though: where pythonfmu started
+the interpreter itself (a C master), Python's exit is pythonfmu's own
+``finalizePythonInterpreter`` (it runs the atexit hooks), which must not call itself.
 """
 from __future__ import annotations
 
@@ -67,3 +73,19 @@ def install() -> None:
     if not _installed:
         atexit.register(finalize_fmu_libraries)
         _installed = True
+
+
+def python_host() -> bool:
+    """Is this interpreter a Python program's (not one embedded by pythonfmu in a C host)?
+
+    An interpreter started with Py_Initialize by a C program has no command line
+    (``sys.orig_argv`` is empty); ``python ...``, ``fmpy ...`` or ``python -c`` have one."""
+    return bool(getattr(sys, "orig_argv", None))
+
+
+def install_in_python_host() -> bool:
+    """install() where the host is a Python program; returns whether it did."""
+    if python_host():
+        install()
+        return True
+    return False

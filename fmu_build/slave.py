@@ -33,7 +33,7 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-from . import models
+from . import hostfix, kernel_ship, models
 from .bundle_check import check_bundle, use_bundle_cache
 from .description import complete_description
 from .fmi_guard import FMUCallRefused, fmi_callback, hold_refs, vr_text
@@ -41,6 +41,9 @@ from .slave_state import SlaveState
 
 #: the package this module was imported under ("ptes_<model>_<hash>" inside an FMU)
 PACKAGE = __name__.rsplit(".", 2)[0] if __name__.count(".") >= 2 else None
+
+if PACKAGE is not None:
+    hostfix.install_in_python_host()      # the FMU protects a Python host's exit itself
 
 
 class PTESSlave(SlaveState, Fmi2Slave):
@@ -52,8 +55,11 @@ class PTESSlave(SlaveState, Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.author, self.version, self.license = "khv-ptes", "0.1.0", "MIT"
+        self._shipped = None                   # path of the shipped C kernel (kernel_ship)
         if PACKAGE is not None and kwargs.get("resources"):
-            use_bundle_cache(check_bundle(kwargs["resources"], PACKAGE))
+            manifest = check_bundle(kwargs["resources"], PACKAGE)
+            use_bundle_cache(manifest)
+            self._shipped = kernel_ship.register(kwargs["resources"], PACKAGE, manifest)
         spec = self.spec = models.get_spec(self.MODEL)
         self.modelName = spec.name
         self.description = spec.description
@@ -290,10 +296,10 @@ class PTESSlave(SlaveState, Fmi2Slave):
         """Validate the parameters and build the simulator (raises ValueError naming one)."""
         from blocks.engine.cosim_port import CoSimPort
         from blocks.engine.guards import GuardMonitor
-        from blocks.engine.simulator import Simulator
 
         built = self.spec.build(models.collect(self.spec, params))
-        sim = Simulator(built.diagram, built.dt, t0=self._t_start)
+        sim = kernel_ship.choose_simulator(built.diagram, built.dt, self._t_start, self._shipped,
+                                           lambda m: self.log(m, Fmi2Status.ok))
         port = CoSimPort(sim, self.spec.input_port, built.input_mode, built.delay_only)
         lay = sim.layout
         src = [-1] * len(self._vals)

@@ -29,6 +29,8 @@ C_ABI = "1:no-errno"
 CFLAGS = ["-std=c99", "-O2", "-fno-math-errno", "-fno-fast-math", "-ffp-contract=off", "-fPIC", "-shared"]
 WARN = ["-pedantic", "-Wall", "-Wextra", "-Werror"]
 _loaded: dict = {}
+#: sha256 of a generated source -> a library already built from it (an FMU's shipped kernel)
+_shipped: dict = {}
 
 
 class CCompilerError(RuntimeError):
@@ -120,8 +122,14 @@ def load_c_kernel(layout, method: str = "rk4") -> CKernel:
 
     source = generate_c(layout, method)
     if source not in _loaded:
-        _loaded[source] = CKernel(build_library(source), source)
+        lib = _shipped.get(hashlib.sha256(source.encode()).hexdigest())
+        _loaded[source] = CKernel(lib if lib is not None else build_library(source), source)
     return _loaded[source]
+
+
+def use_library(source_sha256: str, path) -> None:
+    """Load ``path`` (built from the generated source of this sha256) instead of compiling that source."""
+    _shipped[str(source_sha256)] = Path(path)
 
 
 def compile_functions(items, extra_flags=()):

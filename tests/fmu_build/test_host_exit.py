@@ -1,0 +1,54 @@
+"""Any Python host exits 0 after running the FMUs, with no host-side code (issue 11).
+
+``fmpy simulate`` (the venv's console script) runs in a clean environment: no
+PYTHONPATH at the repository, an empty kernel cache, so it really is "any host"
+(pythonfmu 0.7.0 used to abort such a process at exit: "corrupted double-linked
+list", status 134; the FMUs now protect the exit themselves, fmu_build/hostfix.py).
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from fmu_build import models
+
+NAMES = models.model_names(2)
+FMPY = Path(sys.executable).with_name("fmpy")
+
+
+def _env(tmp_path) -> dict:
+    return {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "HOME": str(tmp_path),
+            "PTES_CACHE_DIR": str(tmp_path / "cache")}
+
+
+@pytest.mark.parametrize("kind", ["python", "c"])
+def test_fmpy_simulate_exits_zero_on_every_fmu(kind, fmu_dir, c_fmu_dir, tmp_path):
+    folder = fmu_dir if kind == "python" else c_fmu_dir
+    for name in NAMES:
+        proc = subprocess.run([str(FMPY), "simulate", str(folder / f"{name}.fmu"), "--stop-time", "0.01"],
+                              capture_output=True, text=True, env=_env(tmp_path), cwd=tmp_path, timeout=300)
+        assert proc.returncode == 0, f"{kind} {name}: exit {proc.returncode}\n{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}"
+        assert "corrupted" not in proc.stderr
+
+
+SCRIPT = """
+import sys
+import fmpy
+res = fmpy.simulate_fmu(sys.argv[1], stop_time=0.05)
+assert len(res) > 10, len(res)
+print("numba" in sys.modules)
+"""
+
+
+def test_plain_simulate_fmu_script_uses_the_shipped_kernel(fmu_dir, tmp_path):
+    """The first doStep compiles nothing: no numba, nothing written to the kernel cache."""
+    proc = subprocess.run([sys.executable, "-c", SCRIPT, str(fmu_dir / "PTESController.fmu")],
+                          capture_output=True, text=True, env=_env(tmp_path), cwd=tmp_path, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.stdout.strip() == "False", proc.stdout
+    cache = tmp_path / "cache"
+    assert not any(p.suffix in (".so", ".c", ".nbi", ".nbc") for p in cache.rglob("*")), list(cache.rglob("*"))
