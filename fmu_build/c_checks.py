@@ -52,6 +52,16 @@ class _Checks:
         x = self.p(key)
         self.fail(f"{x} < 0", "%s = %s must be >= 0", f'"{key}"', f"ptes_repr({x}, r1)")
 
+    def pinned(self, key, default: float):
+        """Refuse any value but the default (the C FMU's diagram is the default one's)."""
+        x = self.p(key)
+        d = float(default)
+        cond = (f"!(isinf({x}) && {x} {'>' if d > 0 else '<'} 0)" if d in (float("inf"), -float("inf"))
+                else f"!({x} == {d!r})")
+        self.fail(cond, "%s = %s: this C FMU is built for %s = %s only (other values change the diagram's "
+                  "blocks); use the pythonfmu FMU (ptes fmu build) for other values", f'"{key}"',
+                  f"ptes_repr({x}, r1)", f'"{key}"', f'"{default!r}"')
+
     def amplitude(self, key):
         self.finite(key)
         x = self.p(key)
@@ -164,6 +174,11 @@ def check_function(spec, reals, lay, unit) -> str:
     ck = _Checks(spec, reals, unit)
     ck.n2 = 4
     name = spec.name
+    from .c_model import PINNED
+
+    for v in reals:
+        if v.key in PINNED:
+            ck.pinned(v.key, v.start)
     if name == "PTESController":
         for k in ("T_star", "theta0", "z0"):
             ck.finite(k)

@@ -62,6 +62,11 @@ def values_function(spec):
     return None, {}, 0
 
 
+#: parameters a C FMU has at their defaults only (other values add blocks: a start gate, a
+#: saturating integrator, a noise source); c_checks refuses other values at exitInitializationMode
+PINNED = ("start_delay", "theta_min", "theta_max", "noise", "seed", "noise_dt")
+
+
 def real_params(spec) -> list:
     return [v for v in spec.parameters if v.vtype == "Real"]
 
@@ -100,7 +105,7 @@ def probes(spec, count: int = 3, seed: int = 11) -> list:
         p = dict(base)
         for v in real_params(spec):
             x, r = v.start, rng.uniform(0.01, 0.05)
-            if v.key in ("zeta0", "xi0"):
+            if v.key in ("zeta0", "xi0") or v.key in PINNED:
                 continue
             if v.key == "dt":
                 p[v.name] = x * (1 - 4 * r)

@@ -368,9 +368,9 @@ static fmi2Status set_param(Inst *c, fmi2ValueReference vr, double x, const char
     }
     for (k = 0; !str && k < ptes_n_struct; k++)
         if (ptes_struct_p[k] == ptes_var_src[vr] && isfinite(x) && x >= 0 && (x > 0) != ptes_struct_positive[k])
-            REFUSE("parameter %s = %s is structural in this C FMU: it was built for %s %s (the transport delay of "
-                   "%s exists only then); use the pythonfmu FMU (ptes fmu build) for %s %s", ptes_var_name[vr],
-                   ptes_repr(x, r1), ptes_var_name[vr], ptes_struct_positive[k] ? "> 0" : "= 0", ptes_var_name[vr],
+            REFUSE("parameter %s = %s is structural in this C FMU: it was built for %s %s (the diagram's blocks "
+                   "depend on it); use the pythonfmu FMU (ptes fmu build) for %s %s", ptes_var_name[vr],
+                   ptes_repr(x, r1), ptes_var_name[vr], ptes_struct_positive[k] ? "> 0" : "= 0",
                    ptes_var_name[vr], ptes_struct_positive[k] ? "= 0" : "> 0");
     if (str) snprintf(c->s.mode, MODE_LEN, "%s", str);
     else c->vals[vr] = x;
