@@ -3,6 +3,7 @@
     ptes fmu build [--target python|c] [--out DIR] [--dim N] [--with-ref] [--jobs J]
     ptes cosim --controller F.fmu --plant F.fmu [--t-end S] [--step S] [--out FILE.csv] [--plot FILE.png]
     ptes cosim --ssp FILE.ssp [...]
+    ptes fmu verify FILE.fmu [--ref FILE_ref.csv] [--rtol R]
     ptes demo --out DIR
 
 It sits on top of the three packages (fmu_build imports systems, which imports
@@ -38,6 +39,12 @@ def cmd_fmu_build(args) -> int:
         return 0
     build_all(args.out, dim=args.dim, with_ref=args.with_ref, jobs=args.jobs, log=log)
     return 0
+
+
+def cmd_fmu_verify(args) -> int:
+    from .verify import verify
+
+    return verify(args.fmu, args.ref, args.rtol)
 
 
 def _experiment(path) -> tuple:
@@ -167,6 +174,17 @@ def register(sub) -> None:
     b.add_argument("--jobs", type=int, default=2, metavar="J", help="parallel builds (default 2)")
     b.add_argument("--quiet", action="store_true")
     b.set_defaults(func=cmd_fmu_build)
+    v = fsub.add_parser("verify", help="fmpy validate an FMU and compare a replay with its reference",
+                        description="Runs fmpy's validation, replays the FMU as FILE_ref.opt says (inputs: "
+                                    "FILE_in.csv next to it, if present) and prints the largest deviation of "
+                                    "each output from FILE_ref.csv. Exit 1 on a validation problem or a "
+                                    "relative deviation > rtol.")
+    v.add_argument("fmu", metavar="FILE.fmu", help="the FMU (either kind)")
+    v.add_argument("--ref", default=None, metavar="FILE_ref.csv",
+                   help="the reference result (default: FILE_ref.csv next to the FMU)")
+    v.add_argument("--rtol", type=float, default=None, metavar="R",
+                   help="largest relative deviation accepted (default: RelTol of FILE_ref.opt)")
+    v.set_defaults(func=cmd_fmu_verify)
 
     c = sub.add_parser("cosim", help="co-simulate a controller FMU and a plant FMU (or an SSP)",
                        description="Fixed-step Jacobi co-simulation over fmpy (see fmu_build/master.py).")
