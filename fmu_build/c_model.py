@@ -188,12 +188,36 @@ def mapping(spec):
         for r in runs:
             blk = r[0].slots[path].block
             if callable(blk.history):
-                raise CModelError(f"{spec.name}: delay {path} has a history function; only constant "
-                                  "histories are supported in C FMUs")
+                cols = None
+                break
             cols.append(np.broadcast_to(np.ravel(np.asarray(blk.history, dtype=float)),
                                         (lay.lines[path].width,)))
+        if cols is None:
+            hist.append(paper_history_params(spec, lay, path, runs))
+            continue
         hist.append([_match([c[i] for c in cols], W) for i in range(lay.lines[path].width)])
     return lay, built, entries, hist, F0
+
+
+def paper_history_params(spec, lay, path, runs) -> dict:
+    """The scalar 'paper' history theta_history + a sin(omega (s + D)) of a delay: P indices,
+    checked against the Python history function of every probe (else a CModelError)."""
+    idx = {v.key: i for i, v in enumerate(real_params(spec)) if v.key in ("theta_history", "a", "omega")}
+    if len(idx) != 3 or lay.lines[path].width != 1:
+        raise CModelError(f"{spec.name}: delay {path} has a history function; C FMUs support constant "
+                          "histories and the scalar 'paper' one only")
+    for r in runs:
+        lay_r, F, built, P, _V = r
+        blk = lay_r.slots[path].block
+        sl = lay_r.slots[path]
+        tau = F[lay_r.op + sl.p[0] + sl.block.param_offset(lay_r.lines[path].tau_param)]
+        s = -tau * np.array([1.0, 0.5, 0.1])
+        want = P[idx["theta_history"]] + P[idx["a"]] * np.sin(P[idx["omega"]] * (s + tau))
+        got = np.ravel(np.asarray(blk.history(s), dtype=float))
+        if not np.allclose(got, want, rtol=1e-12, atol=1e-12):
+            raise CModelError(f"{spec.name}: delay {path}: its history function is not the 'paper' one "
+                              "(theta_history + a sin(omega (s + D))), the only one C FMUs support")
+    return {"paper": idx}
 
 
 def _lit(x: float) -> str:
@@ -252,7 +276,15 @@ def generate_model(spec, guid: str) -> str:
         w = line.width
         bufs.append(f"    I[{N_IHEAD + 2 * d}] = off; I[{N_IHEAD + 2 * d + 1}] = caps[{d}];")
         bufs.append(f"    for (k = 1; k < caps[{d}]; k++) {{")
-        bufs += [f"        F[{lay.odb} + off + k * {w} + {c}] = {val(hist[d][c])};" for c in range(w)]
+        if isinstance(hist[d], dict):         # 'paper': values and exact derivatives (delayed_map)
+            ix = hist[d]["paper"]
+            th, a, om = (f"P[{ix[k]}]" for k in ("theta_history", "a", "omega"))
+            bufs += [f"        double s = t0 + (double)(k - caps[{d}]) * P[{dt_i}];",
+                     f"        double arg = {om} * (s + F[{tau}]);",
+                     f"        F[{lay.odb} + off + k] = {th} + {a} * sin(arg);",
+                     f"        F[{lay.odb} + off + caps[{d}] + k] = {a} * {om} * cos(arg);"]
+        else:
+            bufs += [f"        F[{lay.odb} + off + k * {w} + {c}] = {val(hist[d][c])};" for c in range(w)]
         bufs.append(f"    }}\n    off += 2 * caps[{d}] * {w};")
     # variables
     vars_ = spec.variables
@@ -314,6 +346,7 @@ def generate_model(spec, guid: str) -> str:
     c.append("const char *const ptes_modes[] = {%s};" % ", ".join(_cstr(m) for m in models.INPUT_MODES))
     c.append("const int ptes_mode_order[] = {%s};" % ", ".join(str(ORDER[m]) for m in models.INPUT_MODES))
     c.append("const int ptes_nmodes = %d;" % len(models.INPUT_MODES))
+    c.append("const int ptes_mode_vr = %d;" % next(k for k, v in enumerate(vars_) if v.name == "input_mode"))
     sd = [(pidx[k], float(x)) for k, x in struct.items()]
     c.append("const int ptes_n_struct = %d;" % len(sd))
     c.append("const int ptes_struct_p[] = {%s};" % (", ".join(str(i) for i, _ in sd) or "-1"))

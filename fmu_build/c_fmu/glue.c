@@ -47,6 +47,7 @@ extern const int ptes_nvr, ptes_np, ptes_nv, ptes_nin, ptes_ndelay, ptes_feedthr
 extern const int64_t ptes_ni, ptes_f_now, ptes_c_len, ptes_c_u;
 extern const char *const ptes_var_name[], *const ptes_var_start_str[], *const ptes_modes[];
 extern const int ptes_var_kind[], ptes_var_string[], ptes_mode_order[];
+extern const int ptes_mode_vr;       /* the String parameter input_mode; the others are fixed at their start */
 extern const int ptes_n_struct, ptes_struct_p[], ptes_struct_positive[];
 extern const double ptes_var_start[];
 extern const int64_t ptes_var_src[];
@@ -163,7 +164,7 @@ static void set_defaults(Inst *c)
     for (vr = 0; vr < ptes_nvr; vr++) {
         c->vals[vr] = ptes_var_start[vr];
         if (ptes_var_kind[vr] == 1) c->u[ptes_var_src[vr]] = ptes_var_start[vr];
-        if (ptes_var_string[vr]) snprintf(c->s.mode, MODE_LEN, "%s", ptes_var_start_str[vr]);
+        if (vr == ptes_mode_vr) snprintf(c->s.mode, MODE_LEN, "%s", ptes_var_start_str[vr]);
     }
 }
 
@@ -362,7 +363,8 @@ static fmi2Status set_param(Inst *c, fmi2ValueReference vr, double x, const char
     int k;
     if (c->s.phase != INSTANTIATED && c->s.phase != INITIALIZATION) {
         if (str) REFUSE("parameter %s is fixed: it can be set only before fmi2ExitInitializationMode (refused "
-                        "'%s'; it stays '%s')", ptes_var_name[vr], str, c->s.mode);
+                        "'%s'; it stays '%s')", ptes_var_name[vr], str,
+                        (int)vr == ptes_mode_vr ? c->s.mode : ptes_var_start_str[vr]);
         REFUSE("parameter %s is fixed: it can be set only before fmi2ExitInitializationMode (refused %s; it "
                "stays %s)", ptes_var_name[vr], ptes_repr(x, r1), ptes_repr(c->vals[vr], r2));
     }
@@ -372,7 +374,11 @@ static fmi2Status set_param(Inst *c, fmi2ValueReference vr, double x, const char
                    "depend on it); use the pythonfmu FMU (ptes fmu build) for %s %s", ptes_var_name[vr],
                    ptes_repr(x, r1), ptes_var_name[vr], ptes_struct_positive[k] ? "> 0" : "= 0",
                    ptes_var_name[vr], ptes_struct_positive[k] ? "= 0" : "> 0");
-    if (str) snprintf(c->s.mode, MODE_LEN, "%s", str);
+    if (str && (int)vr != ptes_mode_vr && strcmp(str, ptes_var_start_str[vr]) != 0)
+        REFUSE("parameter %s = '%s': this C FMU is built for %s = '%s' only (other values change the diagram's "
+               "blocks); use the pythonfmu FMU (ptes fmu build) for other values", ptes_var_name[vr], str,
+               ptes_var_name[vr], ptes_var_start_str[vr]);
+    if (str && (int)vr == ptes_mode_vr) snprintf(c->s.mode, MODE_LEN, "%s", str);
     else c->vals[vr] = x;
     return fmi2OK;
 }
@@ -411,7 +417,7 @@ PTES_EXPORT fmi2Status fmi2GetString(fmi2Component comp, const fmi2ValueReferenc
     if (n == 0) return fmi2OK;
     if (check_get(c, "fmi2GetString")) return fmi2Error;
     for (i = 0; i < n; i++) if (var(c, vr[i], 1)) return fmi2Error;
-    for (i = 0; i < n; i++) value[i] = c->s.mode;
+    for (i = 0; i < n; i++) value[i] = (int)vr[i] == ptes_mode_vr ? c->s.mode : ptes_var_start_str[vr[i]];
     return fmi2OK;
 }
 

@@ -140,8 +140,8 @@ def test_refusals_give_fmi2Error_with_the_python_messages(c_fmu_dir):
                  (lambda: f.set("T_star", 45.0), 3, "parameter T_star is fixed: it can be set only before "
                   "fmi2ExitInitializationMode (refused 45.0; it stays 40.0)"),
                  (lambda: f.slave.setReal([f.vr["theta"]], [1.0]), 3, "output theta cannot be set"),
-                 (lambda: f.slave.getReal([0xFFFFFFFF]), 3, "unknown value reference 4294967295 (this FMU has 0..18)"),
-                 (lambda: f.slave.getReal([f.vr["input_mode"]]), 3, "input_mode (value reference 12) is a String "
+                 (lambda: f.slave.getReal([0xFFFFFFFF]), 3, f"unknown value reference 4294967295 (this FMU has 0..{len(f.vr) - 1})"),
+                 (lambda: f.slave.getReal([f.vr["input_mode"]]), 3, f"input_mode (value reference {f.vr['input_mode']}) is a String "
                   "variable, not a Real one: use fmi2Get/SetString"),
                  (lambda: f.slave.doStep(1.0, 1e-4), 2, "doStep(t = 1.0, h = 0.0001) rejected: the step starts at "
                   "t = 1.0 but the FMU is at t = 0.0 (doStep must start at the last communication point)")]
@@ -219,10 +219,14 @@ def test_fmpy_compile_rebuilds_from_sources(c_fmu_dir, tmp_path):
         for x in sorted(d.rglob("*")):
             if x.is_file():
                 z.write(x, x.relative_to(d).as_posix())
-    f = Fmu(rebuilt).init()
-    f.slave.doStep(0.0, 1e-4)
-    assert f.get("y")[0] == pytest.approx(5.0 - 0.4 * 49.0)
-    f.close()
+    ys = []
+    for path in (rebuilt, c_fmu_dir / "DelayedQuadraticMap.fmu"):
+        f = Fmu(path).init()
+        f.slave.doStep(0.0, 1e-4)
+        ys.append(f.get("y")[0])
+        f.close()
+    assert ys[0] == pytest.approx(ys[1], rel=1e-12)
+    assert ys[0] == pytest.approx(5.0 - 0.4 * (-5.0 + 0.5 * math.sin(1000.0 * 1e-4) - 2.0) ** 2, rel=1e-9)
 
 
 def test_win64_cross_build(tmp_path):

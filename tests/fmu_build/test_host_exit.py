@@ -37,16 +37,9 @@ def test_fmpy_simulate_exits_zero_on_every_pythonfmu_fmu(fmu_dir, tmp_path):
         _simulate(fmu_dir, name, tmp_path, "python")
 
 
-@pytest.mark.parametrize("name", NAMES)
-def test_fmpy_simulate_exits_zero_on_every_c_fmu(name, tmp_path):
-    from fmu_build.c_build import build_c_fmu
-    from fmu_build.c_model import CModelError
-
-    try:
-        path = build_c_fmu(name, tmp_path / "fmu", win64=False)
-    except CModelError as e:           # the scalar plant's 'paper' history (a function) has no C yet
-        pytest.xfail(f"no C FMU of {name}: {e}")
-    _simulate(path.parent, name, tmp_path, "c")
+def test_fmpy_simulate_exits_zero_on_every_c_fmu(c_fmu_dir, tmp_path):
+    for name in NAMES:
+        _simulate(c_fmu_dir, name, tmp_path, "c")
 
 
 SCRIPT = """
