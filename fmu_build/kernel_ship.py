@@ -19,6 +19,11 @@ import json
 import shutil
 from pathlib import Path
 
+from blocks.engine import c_compiler
+from blocks.engine.c_codegen import generate_c
+from blocks.engine.layout import build_layout
+from blocks.engine.simulator import Simulator
+
 from . import models
 
 KERNEL_DIR = "kernels"
@@ -31,9 +36,6 @@ def _sha(data: bytes) -> str:
 
 def default_source(model: str) -> str:
     """The C kernel source of ``model``'s diagram for its default parameters."""
-    from blocks.engine.c_codegen import generate_c
-    from blocks.engine.layout import build_layout
-
     spec = models.get_spec(model)
     built = spec.build(models.collect(spec, {v.name: v.start for v in spec.parameters}))
     return generate_c(build_layout(built.diagram.flatten()), METHOD)
@@ -41,11 +43,9 @@ def default_source(model: str) -> str:
 
 def ship(pkg_dir, model: str) -> dict:
     """Compile the default kernel into ``pkg_dir/kernels`` and record it in MANIFEST.json."""
-    from blocks.engine.c_compiler import build_library
-
     pkg_dir = Path(pkg_dir)
     source = default_source(model)
-    lib = build_library(source)
+    lib = c_compiler.build_library(source)
     folder = pkg_dir / KERNEL_DIR
     folder.mkdir(exist_ok=True)
     so, c = folder / f"{model}.so", folder / f"{model}.c"
@@ -62,8 +62,6 @@ def ship(pkg_dir, model: str) -> dict:
 
 def register(resources, package: str, manifest: dict):
     """Offer the shipped library to the C backend; returns its path (None: none shipped or damaged)."""
-    from blocks.engine import c_compiler
-
     entry = manifest.get("kernel")
     if not entry:
         return None
@@ -82,12 +80,9 @@ def choose_simulator(diagram, dt: float, t0: float, shipped, log):
     """A Simulator on the shipped C kernel if it fits, else a compiled one (C, else numba).
 
     log(message): told which kernel was taken (info level)."""
-    from blocks.engine.c_compiler import CCompilerError
-    from blocks.engine.simulator import Simulator
-
     try:
         sim = Simulator(diagram, dt, t0=t0, backend="c")
-    except CCompilerError as e:
+    except c_compiler.CCompilerError as e:
         sim = Simulator(diagram, dt, t0=t0, backend="numba")
         first = str(e).splitlines()[0] if str(e) else type(e).__name__
         why = "no C kernel is shipped" if shipped is None else "the shipped C kernel does not fit these parameters"

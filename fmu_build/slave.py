@@ -33,6 +33,11 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
+# everything a build needs is imported now: a master may delete the extracted FMU (the
+# package's folder) while the package stays imported, so a later lazy import would fail
+from blocks.engine.cosim_port import CoSimPort
+from blocks.engine.guards import GuardMonitor
+
 from . import hostfix, kernel_ship, models
 from .bundle_check import check_bundle, use_bundle_cache
 from .description import complete_description
@@ -294,9 +299,6 @@ class PTESSlave(SlaveState, Fmi2Slave):
 
     def _build(self, params: dict):
         """Validate the parameters and build the simulator (raises ValueError naming one)."""
-        from blocks.engine.cosim_port import CoSimPort
-        from blocks.engine.guards import GuardMonitor
-
         built = self.spec.build(models.collect(self.spec, params))
         sim = kernel_ship.choose_simulator(built.diagram, built.dt, self._t_start, self._shipped,
                                            lambda m: self.log(m, Fmi2Status.ok))

@@ -2,8 +2,9 @@
 
 pythonfmu 0.7.0 turns a refusal into fmi2Fatal (there is no fmi2Error from Python); the
 slave logs the reason and keeps the instance intact, so fmi2FreeInstance frees it cleanly
-(fmu_build/slave.py). Each case: a fresh instance, the refused call, the logged reason,
-then free; at the end a normal instance still runs.
+(fmu_build/slave.py). The standalone C FMUs (``kind`` "c") give fmi2Error with the same
+messages instead, and the instance stays usable. Each case: a fresh instance, the refused
+call, the logged reason, then free; at the end a normal instance still runs.
 """
 from __future__ import annotations
 
@@ -15,6 +16,19 @@ from fmpy.fmi1 import FMICallException
 from fmu_helpers import Fmu
 
 H = 1e-4
+#: the status of a refused call: pythonfmu 0.7.0 can only say fmi2Fatal, the C FMUs say fmi2Error
+REFUSED = {"python": 4, "c": 3}
+
+
+@pytest.fixture(params=["python", "c"])
+def kind(request):
+    return request.param
+
+
+@pytest.fixture
+def controller(kind, request):
+    folder = request.getfixturevalue("fmu_dir" if kind == "python" else "c_fmu_dir")
+    return folder / "PTESController.fmu"
 
 
 def _setup(c):
@@ -61,15 +75,15 @@ CASES = [
 
 
 @pytest.mark.parametrize("before, call, needle", [c[1:] for c in CASES], ids=[c[0] for c in CASES])
-def test_forbidden_call_is_refused_logged_and_the_instance_frees(fmu_dir, before, call, needle):
-    c = Fmu(fmu_dir / "PTESController.fmu")
+def test_forbidden_call_is_refused_logged_and_the_instance_frees(kind, controller, before, call, needle):
+    c = Fmu(controller)
     try:
         if before is not None:
             before(c)
         with pytest.raises(FMICallException) as e:
             call(c)
-        assert e.value.status == 4, c.text()             # pythonfmu: every refusal is fmi2Fatal
-        c.f.fatal = True
+        assert e.value.status == REFUSED[kind], c.text()   # pythonfmu: every refusal is fmi2Fatal
+        c.f.fatal = True                                 # freed below: close() leaves it alone
         assert needle in c.text()
         c.slave.freeInstance()
     finally:
@@ -77,8 +91,8 @@ def test_forbidden_call_is_refused_logged_and_the_instance_frees(fmu_dir, before
     gc.collect()
 
 
-def test_do_step_after_terminate_is_discarded_and_outputs_stay_readable(fmu_dir):
-    c = Fmu(fmu_dir / "PTESController.fmu")
+def test_do_step_after_terminate_is_discarded_and_outputs_stay_readable(controller):
+    c = Fmu(controller)
     try:
         _terminated(c)
         before = c.get("theta_hat", "Gamma")
@@ -109,16 +123,17 @@ def test_a_corrupt_serialized_state_is_refused_when_set_and_changes_nothing(fmu_
         c.close()
 
 
-def test_after_many_refusals_a_new_instance_runs_normally(fmu_dir):
+def test_after_many_refusals_a_new_instance_runs_normally(kind, controller):
     for k in range(10):
-        c = Fmu(fmu_dir / "PTESController.fmu", f"r{k}")
-        with pytest.raises(FMICallException):
+        c = Fmu(controller, f"r{k}")
+        with pytest.raises(FMICallException) as e:
             c.get("theta")
-        c.f.fatal = True
+        assert e.value.status == REFUSED[kind]
+        c.f.fatal = True                                 # freed below: close() leaves it alone
         c.slave.freeInstance()
         c.close()
     gc.collect()
-    c = Fmu(fmu_dir / "PTESController.fmu").init()
+    c = Fmu(controller).init()
     try:
         c.slave.doStep(0.0, H)
         assert c.get("theta_hat")[0] == pytest.approx(-5.0 + 0.1 * H)
