@@ -81,6 +81,8 @@ class Ctx:
     illegal = Counter()
     known = Counter()
     skipped = 0
+    kind = "python"      # "c": a standalone C FMU (a refusal is fmi2Error and changes no phase)
+    d_default = None     # the C FMU's D at build time (D > 0 or D = 0 is fixed in it)
 
 
 CTX = Ctx()
@@ -167,7 +169,7 @@ class FMIMachine(StateRules, RuleBasedStateMachine):
                 self.defined = False
         if status == FATAL:
             self.phase = "fatal"
-        elif status == ERROR and legal:
+        elif status == ERROR and legal and CTX.kind != "c":
             self.phase = "error"
         return out
 
@@ -185,7 +187,8 @@ class FMIMachine(StateRules, RuleBasedStateMachine):
         if how == "enter":
             return
         if how == "small":        # short delays: small states, fast serialisation
-            for key, value in (("D", 0.0 if "T_star" in self.params else 0.5), ("T_star", 4.0)):
+            small_d = 0.0 if "T_star" in self.params and CTX.kind != "c" else 0.5   # C: D > 0 is fixed
+            for key, value in (("D", small_d), ("T_star", 4.0)):
                 if key in self.params:
                     self.inst.set_real([self.lib.vr[key]], [value])
                     self.params[key] = value
@@ -236,8 +239,11 @@ class FMIMachine(StateRules, RuleBasedStateMachine):
         value = CHOICES[key][pick % len(CHOICES[key])]
         legal = self.phase in ("inst", "init")
         vr = self.lib.vr[key]
+        structural = (CTX.kind == "c" and key == "D" and math.isfinite(value) and value >= 0
+                      and (value > 0) != (CTX.d_default > 0))       # refused by the C FMU
         st_ = self._call("fmi2SetReal(parameter)", lambda: self.inst.set_real([vr], [value]),
-                         legal=legal, gate=gate, side_effect=False)
+                         allowed=(ERROR,) if structural else (OK,), legal=legal, gate=gate,
+                         side_effect=False)
         if st_ == OK and legal:
             self.params[key] = value
 
@@ -407,6 +413,10 @@ def fuzz(spec: dict) -> dict:
     CTX.lib = FMULib(spec["fmu"], spec.get("unzip"))
     CTX.spec = models.get_spec(spec["model"])
     CTX.collect = models.collect
+    CTX.kind = spec.get("kind", "python")
+    if CTX.kind == "c":          # the C FMU recognises another model's state when deserializing
+        StateRules.foreign_allowed = (OK, ERROR)
+    CTX.d_default = float(CTX.lib.vars["D"].start) if "D" in CTX.lib.vars else 0.0
     if spec.get("foreign"):
         with open(spec["foreign"], "rb") as fh:
             StateRules.foreign_blob = fh.read()

@@ -14,6 +14,7 @@ class StateRules:
     states = Bundle("states")
     blobs = Bundle("blobs")
     foreign_blob = b""          # a serialized state of another model (set by fmi_fuzz.fuzz)
+    foreign_allowed = (OK,)     # what deserializing it may answer (the C FMU: fmi2Error too)
 
     @rule(target=states)
     def get_state(self):
@@ -65,7 +66,8 @@ class StateRules:
         data = {"none": data, "truncate": data[:-1], "garbage": b"\x00garbage" + data[8:],
                 "empty": b"", "foreign": StateRules.foreign_blob}[how]
         out = self._call("fmi2DeSerializeFMUstate", lambda: self.inst.deserialize(data),
-                         allowed=(OK,) if how in ("none", "foreign") else (OK, ERROR, FATAL),
+                         allowed=(OK,) if how == "none" else StateRules.foreign_allowed if how == "foreign"
+                         else (OK, ERROR, FATAL),
                          side_effect=False)
         if out is None or out[0] != OK:
             return multiple()

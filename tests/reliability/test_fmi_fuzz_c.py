@@ -1,0 +1,95 @@
+"""The FMI call-sequence fuzzer (fmi_fuzz.py) against the standalone C PTESController, whose
+library is rebuilt with -fsanitize=address,undefined and loaded in a child Python process with
+gcc's libasan preloaded (LD_PRELOAD; ASAN_OPTIONS=detect_leaks=0, since the leak checker would
+report the Python interpreter's own allocations at exit). Zero sanitizer reports allowed.
+
+The reference model is the pythonfmu one adapted to the C FMU (``kind`` "c"): a refusal is
+fmi2Error and leaves the instance in its state; D = 0 is structural in the C controller.
+PTES_FUZZ_C_EXAMPLES overrides the number of examples (default 300, a few seconds).
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from fmi_harness import OK, FMULib
+
+WORKER = Path(__file__).with_name("fmi_worker.py")
+SEED = int(os.environ.get("PTES_FUZZ_SEED", "20261214"))
+EXAMPLES = int(os.environ.get("PTES_FUZZ_C_EXAMPLES", "300"))
+SANITIZE = ["-fsanitize=address,undefined", "-fno-omit-frame-pointer", "-g"]
+REPORTS = ("ERROR: AddressSanitizer", "runtime error:", "ERROR: LeakSanitizer")
+
+
+def _runtime(name: str) -> str:
+    cc = shutil.which("gcc")
+    if cc is None:
+        pytest.skip("gcc is not installed (the sanitizer runtimes come with it)")
+    path = subprocess.run([cc, f"-print-file-name={name}"], capture_output=True, text=True).stdout.strip()
+    if not os.path.isabs(path) or not os.path.exists(path):
+        pytest.skip(f"gcc has no {name} (install libasan/libubsan)")
+    return os.path.realpath(path)
+
+
+@pytest.fixture(scope="module")
+def sanitized(tmp_path_factory):
+    """(fmu path, extracted folder whose library has the sanitizers, env for the child)."""
+    from fmu_build.c_build import build_c_fmu
+
+    asan, ubsan = _runtime("libasan.so"), _runtime("libubsan.so")
+    root = tmp_path_factory.mktemp("cfuzz")
+    fmu = build_c_fmu("PTESController", root / "asan", win64=False, extra_flags=SANITIZE)
+    unzip = root / "unzip"
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(unzip)
+    env = dict(os.environ, LD_PRELOAD=f"{asan}:{ubsan}", ASAN_OPTIONS="detect_leaks=0:abort_on_error=0",
+               UBSAN_OPTIONS="print_stacktrace=1")
+    here = str(Path(__file__).resolve().parent)
+    env["PYTHONPATH"] = os.pathsep.join([str(Path(here).parent.parent), here]
+                                        + [p for p in [os.environ.get("PYTHONPATH")] if p])
+    return str(fmu), str(unzip), env
+
+
+def _foreign_state(tmp_path) -> str:
+    """A serialized state of the C plant, fed to the controller's fuzzer as a foreign state."""
+    from fmu_build.c_build import build_c_fmu
+
+    lib = FMULib(build_c_fmu("DelayedQuadraticMap", tmp_path / "plant", win64=False))
+    inst = lib.instantiate("foreign")
+    assert inst.init(0.0, reals={"D": 0.5}) == OK, inst.messages()
+    assert inst.do_step(0.0, 1e-3) == OK
+    st, s = inst.get_state()
+    st2, data = inst.serialize(s)
+    assert st == st2 == OK
+    inst.free_state(s)
+    inst.free()
+    (tmp_path / "plant.state").write_bytes(data)
+    return str(tmp_path / "plant.state")
+
+
+def test_fuzz_the_c_controller_under_asan_and_ubsan(sanitized, tmp_path):
+    fmu, unzip, env = sanitized
+    probe = subprocess.run([sys.executable, "-c", "import ctypes; print(hasattr(ctypes.CDLL(None), '__asan_init'))"],
+                           capture_output=True, text=True, env=env, timeout=60)
+    assert probe.stdout.strip() == "True", f"the ASan runtime is not active in the child: {probe.stderr[-2000:]}"
+    spec = {"fmu": fmu, "unzip": unzip, "model": "PTESController", "examples": EXAMPLES, "steps": 40,
+            "seed": SEED, "foreign": _foreign_state(tmp_path), "kind": "c"}
+    proc = subprocess.run([sys.executable, str(WORKER), "fuzz", json.dumps(spec)], capture_output=True,
+                          text=True, env=env, timeout=420)
+    reports = [ln for ln in proc.stderr.splitlines() if any(r in ln for r in REPORTS)]
+    assert not reports, "sanitizer reports:\n" + proc.stderr[-6000:]
+    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")]
+    assert proc.returncode == 0 and lines, f"worker exited with {proc.returncode}\n{proc.stderr[-4000:]}"
+    res = json.loads(lines[-1][7:])
+    assert not res["failure"], res["failure"]
+    assert res["sequences"] >= EXAMPLES and res["good_steps"] > 0
+    assert "AddressSanitizer" not in proc.stderr
+    print(f"\nC FMU fuzzing under ASan+UBSan: {res['sequences']} sequences, {res['calls']} calls, "
+          f"{res['good_steps']} accepted doSteps, {res['seconds']:.1f} s, 0 sanitizer reports")
