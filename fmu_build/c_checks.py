@@ -16,6 +16,9 @@ from blocks.engine.c_translate import D as DBL
 from blocks.engine.c_translate import I64, Arr
 
 PI = "3.141592653589793"
+#: parameters a C FMU has at their defaults only (other values add blocks: a start gate, a
+#: saturating integrator, a noise source); refused at fmi2ExitInitializationMode otherwise
+PINNED = ("start_delay", "theta_min", "theta_max", "noise", "seed", "noise_dt")
 
 
 class _Checks:
@@ -174,8 +177,6 @@ def check_function(spec, reals, lay, unit) -> str:
     ck = _Checks(spec, reals, unit)
     ck.n2 = 4
     name = spec.name
-    from .c_model import PINNED
-
     for v in reals:
         if v.key in PINNED:
             ck.pinned(v.key, v.start)

@@ -34,7 +34,8 @@ from blocks.engine.layout import N_IHEAD, T_DT, T_NOW, T_REF, T_ZERO, build_layo
 from blocks.transport_delay import delay_capacity
 
 from . import models
-from .c_checks import check_function
+from .c_checks import PINNED, check_function
+from .c_history import CHistoryError, paper_history_params
 
 RTOL = 1e-12
 _PROTOS = """
@@ -60,11 +61,6 @@ def values_function(spec):
         n = int(name.rsplit("_n", 1)[1])
         return fv.khv_multivar_values, {"mult": np.asarray(dither_multipliers(n), dtype=float)}, 3 + n + 3 * n * n
     return None, {}, 0
-
-
-#: parameters a C FMU has at their defaults only (other values add blocks: a start gate, a
-#: saturating integrator, a noise source); c_checks refuses other values at exitInitializationMode
-PINNED = ("start_delay", "theta_min", "theta_max", "noise", "seed", "noise_dt")
 
 
 def real_params(spec) -> list:
@@ -193,31 +189,13 @@ def mapping(spec):
             cols.append(np.broadcast_to(np.ravel(np.asarray(blk.history, dtype=float)),
                                         (lay.lines[path].width,)))
         if cols is None:
-            hist.append(paper_history_params(spec, lay, path, runs))
+            try:
+                hist.append(paper_history_params(spec, lay, path, runs))
+            except CHistoryError as e:
+                raise CModelError(str(e)) from None
             continue
         hist.append([_match([c[i] for c in cols], W) for i in range(lay.lines[path].width)])
     return lay, built, entries, hist, F0
-
-
-def paper_history_params(spec, lay, path, runs) -> dict:
-    """The scalar 'paper' history theta_history + a sin(omega (s + D)) of a delay: P indices,
-    checked against the Python history function of every probe (else a CModelError)."""
-    idx = {v.key: i for i, v in enumerate(real_params(spec)) if v.key in ("theta_history", "a", "omega")}
-    if len(idx) != 3 or lay.lines[path].width != 1:
-        raise CModelError(f"{spec.name}: delay {path} has a history function; C FMUs support constant "
-                          "histories and the scalar 'paper' one only")
-    for r in runs:
-        lay_r, F, built, P, _V = r
-        blk = lay_r.slots[path].block
-        sl = lay_r.slots[path]
-        tau = F[lay_r.op + sl.p[0] + sl.block.param_offset(lay_r.lines[path].tau_param)]
-        s = -tau * np.array([1.0, 0.5, 0.1])
-        want = P[idx["theta_history"]] + P[idx["a"]] * np.sin(P[idx["omega"]] * (s + tau))
-        got = np.ravel(np.asarray(blk.history(s), dtype=float))
-        if not np.allclose(got, want, rtol=1e-12, atol=1e-12):
-            raise CModelError(f"{spec.name}: delay {path}: its history function is not the 'paper' one "
-                              "(theta_history + a sin(omega (s + D))), the only one C FMUs support")
-    return {"paper": idx}
 
 
 def _lit(x: float) -> str:

@@ -33,12 +33,7 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-# everything a build needs is imported now: a master may delete the extracted FMU (the
-# package's folder) while the package stays imported, so a later lazy import would fail
-from blocks.engine.cosim_port import CoSimPort
-from blocks.engine.guards import GuardMonitor
-
-from . import hostfix, kernel_ship, models
+from . import hostfix, models
 from .bundle_check import check_bundle, use_bundle_cache
 from .description import complete_description
 from .fmi_guard import FMUCallRefused, fmi_callback, hold_refs, vr_text
@@ -49,6 +44,22 @@ PACKAGE = __name__.rsplit(".", 2)[0] if __name__.count(".") >= 2 else None
 
 if PACKAGE is not None:
     hostfix.install_in_python_host()      # the FMU protects a Python host's exit itself
+
+_RUNTIME: tuple = ()
+
+
+def _runtime() -> tuple:
+    """(CoSimPort, GuardMonitor, kernel_ship): what a build needs, imported at the first
+    instantiation, after the bundle check. A master may delete the extracted FMU (the
+    package's folder) while the package stays imported, so a later lazy import would fail."""
+    global _RUNTIME
+    if not _RUNTIME:
+        from blocks.engine.cosim_port import CoSimPort
+        from blocks.engine.guards import GuardMonitor
+
+        from . import kernel_ship
+        _RUNTIME = (CoSimPort, GuardMonitor, kernel_ship)
+    return _RUNTIME
 
 
 class PTESSlave(SlaveState, Fmi2Slave):
@@ -64,7 +75,8 @@ class PTESSlave(SlaveState, Fmi2Slave):
         if PACKAGE is not None and kwargs.get("resources"):
             manifest = check_bundle(kwargs["resources"], PACKAGE)
             use_bundle_cache(manifest)
-            self._shipped = kernel_ship.register(kwargs["resources"], PACKAGE, manifest)
+            self._shipped = _runtime()[2].register(kwargs["resources"], PACKAGE, manifest)
+        _runtime()
         spec = self.spec = models.get_spec(self.MODEL)
         self.modelName = spec.name
         self.description = spec.description
@@ -299,6 +311,7 @@ class PTESSlave(SlaveState, Fmi2Slave):
 
     def _build(self, params: dict):
         """Validate the parameters and build the simulator (raises ValueError naming one)."""
+        CoSimPort, GuardMonitor, kernel_ship = _runtime()
         built = self.spec.build(models.collect(self.spec, params))
         sim = kernel_ship.choose_simulator(built.diagram, built.dt, self._t_start, self._shipped,
                                            lambda m: self.log(m, Fmi2Status.ok))

@@ -12,8 +12,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 from fmu_build import models
 
 NAMES = models.model_names(2)
