@@ -16,7 +16,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+import platform
 import shutil
+import sys
 from pathlib import Path
 
 from blocks.engine import c_compiler
@@ -28,6 +30,10 @@ from . import models
 
 KERNEL_DIR = "kernels"
 METHOD = "rk4"
+
+
+def _platform() -> str:
+    return f"{sys.platform}-{platform.machine()}"
 
 
 def _sha(data: bytes) -> str:
@@ -52,7 +58,7 @@ def ship(pkg_dir, model: str) -> dict:
     shutil.copyfile(lib, so)
     c.write_text(source)
     entry = {"file": f"{KERNEL_DIR}/{so.name}", "sha256": _sha(so.read_bytes()),
-             "source_sha256": _sha(source.encode()), "method": METHOD}
+             "source_sha256": _sha(source.encode()), "method": METHOD, "platform": _platform()}
     mf = pkg_dir / "MANIFEST.json"
     manifest = json.loads(mf.read_text())
     manifest["kernel"] = entry
@@ -63,7 +69,7 @@ def ship(pkg_dir, model: str) -> dict:
 def register(resources, package: str, manifest: dict):
     """Offer the shipped library to the C backend; returns its path (None: none shipped or damaged)."""
     entry = manifest.get("kernel")
-    if not entry:
+    if not entry or entry.get("platform") != _platform():    # built for another machine: compile
         return None
     path = Path(resources) / package / entry["file"]
     try:

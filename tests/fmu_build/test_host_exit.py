@@ -57,3 +57,27 @@ def test_plain_simulate_fmu_script_uses_the_shipped_kernel(fmu_dir, tmp_path):
     assert proc.stdout.strip() == "False", proc.stdout
     cache = tmp_path / "cache"
     assert not any(p.suffix in (".so", ".c", ".nbi", ".nbc") for p in cache.rglob("*")), list(cache.rglob("*"))
+
+
+KERNEL_LOG = """
+import sys
+import fmpy
+msgs = []
+def logger(comp, name, status, category, message):
+    if b"kernel:" in message:
+        msgs.append(message.decode())
+start = {"D": float(sys.argv[2])} if len(sys.argv) > 2 else {}
+fmpy.simulate_fmu(sys.argv[1], stop_time=0.01, start_values=start, debug_logging=True, logger=logger)
+print(msgs[-1] if msgs else "no kernel message", "| numba:", "numba" in sys.modules)
+"""
+
+
+def test_the_kernel_taken_is_logged(fmu_dir, tmp_path):
+    """Default parameters: the shipped library; D = 0 (another diagram): C compiled for it."""
+    fmu = str(fmu_dir / "PTESController.fmu")
+    for extra, needle in (([], "kernel: the shipped C library PTESController.so (no compiling)"),
+                          (["0.0"], "kernel: C, compiled for these parameters")):
+        proc = subprocess.run([sys.executable, "-c", KERNEL_LOG, fmu, *extra], capture_output=True, text=True,
+                              env=_env(tmp_path), cwd=tmp_path, timeout=300)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        assert needle in proc.stdout and "numba: False" in proc.stdout, proc.stdout
