@@ -34,7 +34,8 @@ from blocks.engine.layout import N_IHEAD, T_DT, T_NOW, T_REF, T_ZERO, build_layo
 from blocks.transport_delay import delay_capacity
 
 from . import models
-from .c_checks import check_function
+from .c_checks import PINNED, check_function
+from .c_history import CHistoryError, paper_history_params
 
 RTOL = 1e-12
 _PROTOS = """
@@ -100,7 +101,7 @@ def probes(spec, count: int = 3, seed: int = 11) -> list:
         p = dict(base)
         for v in real_params(spec):
             x, r = v.start, rng.uniform(0.01, 0.05)
-            if v.key in ("zeta0", "xi0"):
+            if v.key in ("zeta0", "xi0") or v.key in PINNED:
                 continue
             if v.key == "dt":
                 p[v.name] = x * (1 - 4 * r)
@@ -183,10 +184,16 @@ def mapping(spec):
         for r in runs:
             blk = r[0].slots[path].block
             if callable(blk.history):
-                raise CModelError(f"{spec.name}: delay {path} has a history function; only constant "
-                                  "histories are supported in C FMUs")
+                cols = None
+                break
             cols.append(np.broadcast_to(np.ravel(np.asarray(blk.history, dtype=float)),
                                         (lay.lines[path].width,)))
+        if cols is None:
+            try:
+                hist.append(paper_history_params(spec, lay, path, runs))
+            except CHistoryError as e:
+                raise CModelError(str(e)) from None
+            continue
         hist.append([_match([c[i] for c in cols], W) for i in range(lay.lines[path].width)])
     return lay, built, entries, hist, F0
 
@@ -247,7 +254,15 @@ def generate_model(spec, guid: str) -> str:
         w = line.width
         bufs.append(f"    I[{N_IHEAD + 2 * d}] = off; I[{N_IHEAD + 2 * d + 1}] = caps[{d}];")
         bufs.append(f"    for (k = 1; k < caps[{d}]; k++) {{")
-        bufs += [f"        F[{lay.odb} + off + k * {w} + {c}] = {val(hist[d][c])};" for c in range(w)]
+        if isinstance(hist[d], dict):         # 'paper': values and exact derivatives (delayed_map)
+            ix = hist[d]["paper"]
+            th, a, om = (f"P[{ix[k]}]" for k in ("theta_history", "a", "omega"))
+            bufs += [f"        double s = t0 + (double)(k - caps[{d}]) * P[{dt_i}];",
+                     f"        double arg = {om} * (s + F[{tau}]);",
+                     f"        F[{lay.odb} + off + k] = {th} + {a} * sin(arg);",
+                     f"        F[{lay.odb} + off + caps[{d}] + k] = {a} * {om} * cos(arg);"]
+        else:
+            bufs += [f"        F[{lay.odb} + off + k * {w} + {c}] = {val(hist[d][c])};" for c in range(w)]
         bufs.append(f"    }}\n    off += 2 * caps[{d}] * {w};")
     # variables
     vars_ = spec.variables
@@ -309,6 +324,7 @@ def generate_model(spec, guid: str) -> str:
     c.append("const char *const ptes_modes[] = {%s};" % ", ".join(_cstr(m) for m in models.INPUT_MODES))
     c.append("const int ptes_mode_order[] = {%s};" % ", ".join(str(ORDER[m]) for m in models.INPUT_MODES))
     c.append("const int ptes_nmodes = %d;" % len(models.INPUT_MODES))
+    c.append("const int ptes_mode_vr = %d;" % next(k for k, v in enumerate(vars_) if v.name == "input_mode"))
     sd = [(pidx[k], float(x)) for k, x in struct.items()]
     c.append("const int ptes_n_struct = %d;" % len(sd))
     c.append("const int ptes_struct_p[] = {%s};" % (", ".join(str(i) for i, _ in sd) or "-1"))
