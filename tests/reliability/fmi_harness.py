@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import ctypes
 import tempfile
+from pathlib import Path
 from ctypes import byref, c_size_t, create_string_buffer
 
 import fmpy.fmi2 as f2
@@ -179,3 +180,18 @@ class Instance:
 
 def state_pointer_is_null(s) -> bool:
     return not ctypes.cast(s, ctypes.c_void_p).value
+
+
+def small_state_blob(lib, path) -> str:
+    """A serialized state of one model, fed to the other model's fuzzer as a foreign state."""
+    inst = lib.instantiate("foreign")
+    reals = {"D": 0.5} if "T_star" not in lib.vr else {"D": 0.0, "T_star": 4.0}
+    assert inst.init(0.0, reals=reals) == OK, inst.messages()
+    assert inst.do_step(0.0, 1e-3) == OK
+    st, s = inst.get_state()
+    st2, data = inst.serialize(s)
+    assert st == st2 == OK
+    inst.free_state(s)
+    inst.free()
+    Path(path).write_bytes(data)
+    return str(path)

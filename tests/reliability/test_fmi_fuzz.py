@@ -17,27 +17,12 @@ from pathlib import Path
 
 import pytest
 
-from fmi_harness import OK
+from fmi_harness import small_state_blob
 
 WORKER = Path(__file__).with_name("fmi_worker.py")
 SEED = int(os.environ.get("PTES_FUZZ_SEED", "20261214"))
 EXAMPLES = int(os.environ.get("PTES_FUZZ_EXAMPLES", "600"))
 SUMMARY: dict = {}
-
-
-def _small_state_blob(lib, path: Path) -> str:
-    """A serialized state of one model, fed to the other model's fuzzer as a foreign state."""
-    inst = lib.instantiate("foreign")
-    reals = {"D": 0.5} if "T_star" not in lib.vr else {"D": 0.0, "T_star": 4.0}
-    assert inst.init(0.0, reals=reals) == OK, inst.messages()
-    assert inst.do_step(0.0, 1e-3) == OK
-    st, s = inst.get_state()
-    st2, data = inst.serialize(s)
-    assert st == st2 == OK
-    inst.free_state(s)
-    inst.free()
-    path.write_bytes(data)
-    return str(path)
 
 
 def _launch(model, fmus, env, seed, examples, foreign):
@@ -49,8 +34,8 @@ def _launch(model, fmus, env, seed, examples, foreign):
 
 
 def test_fuzz_call_sequences(fmu_unzipped, fmu_libs, worker_env, tmp_path):
-    foreign_c = _small_state_blob(fmu_libs["DelayedQuadraticMap"], tmp_path / "plant.state")
-    foreign_p = _small_state_blob(fmu_libs["PTESController"], tmp_path / "ctrl.state")
+    foreign_c = small_state_blob(fmu_libs["DelayedQuadraticMap"], tmp_path / "plant.state")
+    foreign_p = small_state_blob(fmu_libs["PTESController"], tmp_path / "ctrl.state")
     t0 = time.perf_counter()
     procs = {"PTESController": _launch("PTESController", fmu_unzipped, worker_env, SEED,
                                        EXAMPLES, foreign_c),

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from fmi_harness import OK, FMULib
+from fmi_harness import FMULib, small_state_blob
 
 WORKER = Path(__file__).with_name("fmi_worker.py")
 SEED = int(os.environ.get("PTES_FUZZ_SEED", "20261214"))
@@ -62,16 +62,7 @@ def _foreign_state(tmp_path) -> str:
     from fmu_build.c_build import build_c_fmu
 
     lib = FMULib(build_c_fmu("DelayedQuadraticMap", tmp_path / "plant", win64=False))
-    inst = lib.instantiate("foreign")
-    assert inst.init(0.0, reals={"D": 0.5}) == OK, inst.messages()
-    assert inst.do_step(0.0, 1e-3) == OK
-    st, s = inst.get_state()
-    st2, data = inst.serialize(s)
-    assert st == st2 == OK
-    inst.free_state(s)
-    inst.free()
-    (tmp_path / "plant.state").write_bytes(data)
-    return str(tmp_path / "plant.state")
+    return small_state_blob(lib, tmp_path / "plant.state")
 
 
 def test_fuzz_the_c_controller_under_asan_and_ubsan(sanitized, tmp_path):
