@@ -9,7 +9,9 @@ Columns are scalars (N,), vectors (N, n) or matrices (N, n, m); ``to_csv``
 writes them in the layout of ``blocks.csv_layout``. ``meta`` keys that the
 summary and the plot understand (all optional): ``title``, ``dt``, ``steps``
 (communication steps), ``loop_s``, ``wall_s``, ``design`` (name -> value, e.g. T),
-``settle`` (label -> time: the prescribed times the run meets, drawn as lines),
+``settle`` (label -> time: the prescribed times of the design, drawn as lines),
+``settle_check`` ({"status": met|late|missed|unchecked, "text"}: whether the run met them,
+systems.studies.settling),
 ``units`` (column -> unit, for the plot's axes),
 ``params`` (the parameter set), ``notes`` (caveats printed with the summary), ``messages``
 (a co-simulation's log).
@@ -180,10 +182,15 @@ class Result:
             lines.append("  " + ", ".join(f"{k} = {v:.6g}" + (" s" if k.startswith("T") else "")
                                           for k, v in m["design"].items()))
         if m.get("settle"):
-            label = "prescribed times (not guaranteed, see the note)" if m.get("notes") else \
-                "prescribed times met"
-            lines.append(f"  {label}: " + "; ".join(f"{k} from {v:.6g} s"
-                                                               for k, v in m["settle"].items()))
+            check = m.get("settle_check") or {}
+            times = "; ".join(f"{k} from {v:.6g} s" for k, v in m["settle"].items())
+            if check.get("status") in ("met", "late", "missed"):
+                lines.append(f"  prescribed times {check['text']}")
+                lines.append(f"    design: {times}")
+            else:
+                why = check.get("text", "not checked")
+                caveat = "; not guaranteed, see the note" if m.get("notes") else ""
+                lines.append(f"  prescribed times (design, {why}{caveat}): {times}")
         lines += [f"  note: {n}" for n in m.get("notes", [])]
         for name, v in self.columns.items():
             lines.append(f"  {name}(end) = {np.array2string(np.asarray(v[-1]), precision=6)}")

@@ -89,26 +89,29 @@ def package_name(model: str, digest: str) -> str:
     return f"ptes_{model.lower()}_{digest[:12]}"
 
 
-_FROM = re.compile(r"from(\s+)(" + "|".join(TOP_PACKAGES) + r")\b")
-
-
-def rewrite_imports(src: str, pkg: str, where: str = "<source>") -> str:
-    """Point absolute imports of the project's packages at ``pkg``; relative ones stay."""
+def rewrite_imports(src: str, pkg: str, where: str = "<source>", local=()) -> str:
+    """Point absolute imports of the project's packages at ``pkg`` and those of the ``local``
+    modules (an own model's neighbours) at ``pkg.own``; relative ones stay."""
+    local = set(local) - set(TOP_PACKAGES)
+    tops = (*TOP_PACKAGES, *sorted(local))
+    prefix = {t: f"{pkg}.{own.OWN_PACKAGE}" if t in local else pkg for t in tops}
+    from_re = re.compile(r"from(\s+)(" + "|".join(map(re.escape, tops)) + r")\b")
     tree = ast.parse(src, where)
     lines = src.splitlines(keepends=True)
     edits = []
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module \
-                and node.module.split(".")[0] in TOP_PACKAGES:
+                and node.module.split(".")[0] in tops:
             edits.append((node.lineno - 1, node.col_offset, "from"))
-        elif isinstance(node, ast.Import) and any(a.name.split(".")[0] in TOP_PACKAGES for a in node.names):
+        elif isinstance(node, ast.Import) and any(a.name.split(".")[0] in tops for a in node.names):
             if node.lineno != node.end_lineno:
                 raise BuildError(f"{where}:{node.lineno}: multi-line 'import' of a project package")
             edits.append((node.lineno - 1, node.col_offset, node))
     for line_no, col, what in sorted(edits, key=lambda e: (e[0], e[1]), reverse=True):
         line = lines[line_no]
         if what == "from":
-            new, count = _FROM.subn(lambda m: f"from{m.group(1)}{pkg}.{m.group(2)}", line[col:], count=1)
+            new, count = from_re.subn(lambda m: f"from{m.group(1)}{prefix[m.group(2)]}.{m.group(2)}",
+                                      line[col:], count=1)
             if not count:
                 raise BuildError(f"{where}:{line_no + 1}: cannot rewrite {line.strip()!r}")
             lines[line_no] = line[:col] + new
@@ -117,21 +120,21 @@ def rewrite_imports(src: str, pkg: str, where: str = "<source>") -> str:
             stmts = []
             for a in what.names:
                 top = a.name.split(".")[0]
-                if top not in TOP_PACKAGES:
+                if top not in tops:
                     stmts.append(f"import {a.name}" + (f" as {a.asname}" if a.asname else ""))
                 elif a.asname:
-                    stmts.append(f"import {pkg}.{a.name} as {a.asname}")
+                    stmts.append(f"import {prefix[top]}.{a.name} as {a.asname}")
                 else:
                     if "." in a.name:
-                        stmts.append(f"import {pkg}.{a.name}")
-                    stmts.append(f"from {pkg} import {top}")
+                        stmts.append(f"import {prefix[top]}.{a.name}")
+                    stmts.append(f"from {prefix[top]} import {top}")
             lines[line_no] = line[:col] + "; ".join(stmts) + line[end:]
     out = "".join(lines)
     for node in ast.walk(ast.parse(out, where)):
         names = ([node.module] if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module
                  else [a.name for a in node.names] if isinstance(node, ast.Import) else [])
         for n in names:
-            if n.split(".")[0] in TOP_PACKAGES:
+            if n.split(".")[0] in tops:
                 raise BuildError(f"{where}: import of {n!r} left unrewritten")
     return out
 
@@ -171,8 +174,9 @@ def stage(record: dict, folder: Path, root: Path | None = None) -> tuple[Path, P
     pkg = package_name(model, digest)
     pkg_dir = folder / pkg
     files = {}
+    local = own.local_names(record["model"]) if "own" in record["model"] else set()
     for rel, data in sources.items():
-        text_ = rewrite_imports(data.decode("utf-8"), pkg, rel)
+        text_ = rewrite_imports(data.decode("utf-8"), pkg, rel, local if rel.startswith(f"{own.OWN_PACKAGE}/") else ())
         out = pkg_dir / rel
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(text_, encoding="utf-8")

@@ -9,18 +9,15 @@ On the host the files are imported from where they are, each once, under a priva
 (a file that raises on import is reported with the exception's message and its line). Inside a
 pythonfmu FMU the same files are bundled under ``<package>/own/`` with their imports of blocks,
 systems and fmu_build rewritten like the project's code, and imported from there. A file may
-import the project, numpy, the standard library and installed packages, not files next to it.
+import the project, numpy, the standard library, installed packages and the modules next to it
+(bundled with it, their imports rewritten to ``<package>.own``).
 """
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import importlib
-import importlib.util
 import inspect
 import re
-import sys
-import traceback
 from pathlib import Path
 
 from systems.params.declare import declared
@@ -30,52 +27,23 @@ from fmu_build.runtime.models import FMI_NAME, Model, ModelError
 OWN_PACKAGE = "own"          # the bundled files' subpackage inside a pythonfmu FMU
 
 
+# The host's loader is systems.studies.own_files (the one loader of every command), imported
+# where it is used: an FMU imports its bundled files (from_source) and bundles no systems.studies.
 def split_ref(text: str, option: str) -> tuple:
     """'FILE.py:NAME' -> (Path, NAME)."""
-    file, sep, attr = str(text).rpartition(":")
-    if not sep or not file or not attr:
-        raise ModelError(f"{option} {text!r} must read FILE.py:NAME (for example {option} my_plant.py:plant)")
-    path = Path(file).expanduser()
-    if path.suffix != ".py":
-        raise ModelError(f"{option} {text!r}: {file} is not a .py file")
-    if not path.is_file():
-        raise ModelError(f"{option} {text!r}: no such file {file}")
-    return path.resolve(), attr
+    from systems.studies import own_files
+    return own_files.split_ref(text, option, ModelError)
 
 
 def load_module(path: Path, option: str):
     """Import the file once under a private name; its own exception becomes a ModelError."""
-    data = path.read_bytes()
-    key = f"ptes_own_{re.sub(r'[^0-9A-Za-z_]', '_', path.stem)}_{hashlib.sha256(data).hexdigest()[:12]}"
-    if key in sys.modules:
-        return sys.modules[key]
-    spec = importlib.util.spec_from_file_location(key, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[key] = module
-    try:
-        spec.loader.exec_module(module)
-    except Exception as e:
-        del sys.modules[key]
-        raise ModelError(f"{option} {path.name}: importing it raised {type(e).__name__}: {e}"
-                         f"{_where(e, path)}") from None
-    return module
-
-
-def _where(e: BaseException, path: Path) -> str:
-    if isinstance(e, SyntaxError) and e.lineno:
-        return "" if str(e.lineno) in str(e) else f" ({path.name}, line {e.lineno})"
-    lines = [f.lineno for f in traceback.extract_tb(e.__traceback__) if Path(f.filename) == path]
-    return f" ({path.name}, line {lines[-1]})" if lines else ""
+    from systems.studies import own_files
+    return own_files.load_module(path, option, ModelError)
 
 
 def load_attr(text: str, option: str):
-    path, attr = split_ref(text, option)
-    module = load_module(path, option)
-    if not hasattr(module, attr):
-        names = [n for n, v in vars(module).items() if not n.startswith("_") and callable(v)
-                 and getattr(v, "__module__", None) == module.__name__]
-        raise ModelError(f"{option} {text}: {path.name} has no {attr!r} (it defines {', '.join(names) or 'nothing callable'})")
-    return getattr(module, attr)
+    from systems.studies import own_files
+    return own_files.load_attr(text, option, ModelError)
 
 
 def _locate(obj) -> dict | None:
@@ -129,6 +97,12 @@ def own_model(name: str, diagram, params=None, description: str | None = None, v
     description = description or (doc[0] if doc else f"{name}: the diagram {fn.__name__}"
                                   + (f" of {Path(refs['diagram']['file']).name}" if refs["diagram"] else ""))
     source = {"own": name, "description": description, **refs}
+    near = {}
+    for ref in (r for r in refs.values() if r is not None):
+        from systems.studies.own_files import neighbours
+        near.update({k: str(v) for k, v in neighbours(Path(ref["file"])).items()})
+    if near:
+        source["neighbours"] = near
     return _model(name, description, fn, cls, source, values if values is not None else
                   getattr(cls, "fmu_values", None))
 
@@ -158,7 +132,19 @@ def from_source(source: dict, package: str | None) -> Model:
 
 
 def files(source: dict) -> dict:
-    """bundled module path (own/x.py) -> original file, of a build record's own model."""
+    """bundled module path (own/x.py) -> original file, of a build record's own model: the
+    files of FUNC and CLASS, and the modules they import from their folders (own/<name>.py,
+    own/<package>/..., imported inside the FMU as {package}.own.<name>)."""
     bundled(source)
     refs = [source[k] for k in ("diagram", "params") if source.get(k)]
-    return {ref["module"].replace(".", "/") + ".py": Path(ref["file"]) for ref in refs}
+    out = {ref["module"].replace(".", "/") + ".py": Path(ref["file"]) for ref in refs}
+    for name, file in source.get("neighbours", {}).items():
+        file = Path(file)
+        tail = "/__init__.py" if file.name == "__init__.py" else ".py"
+        out.setdefault(f"{OWN_PACKAGE}/" + name.replace(".", "/") + tail, file)
+    return out
+
+
+def local_names(source: dict) -> set:
+    """The top-level names of the modules a build record's own files import from their folders."""
+    return {name.split(".")[0] for name in source.get("neighbours", {})}

@@ -6,7 +6,8 @@ Invalid input (a ValueError from the validation, a missing or unreadable input f
 ``check_input_path``) exits with status 2 and one ``ptes: error:`` line, without a
 traceback; an OSError while running or writing exits with status 1; a run that diverged
 (blocks.engine.divergence.DivergenceError) exits with status 3 and one line naming the time
-and the block. Warnings are printed as one ``ptes: warning:`` line each.
+and the block; a run that ended outside its settling band (``settle_status``) exits with
+status 4. Warnings are printed as one ``ptes: warning:`` line each.
 """
 from __future__ import annotations
 
@@ -136,6 +137,18 @@ def check_input_path(option: str, path, exc: type = ValueError) -> Path:
     except OSError as err:
         raise exc(f"{option} {path}: cannot be read ({err.strerror or err})") from None
     return path
+
+
+def settle_status(res, command: str) -> int:
+    """0, or MISSED_EXIT with one stderr line (also with --quiet) when the run ended outside
+    its settling band (meta["settle_check"], systems.studies.settling)."""
+    from systems.studies.settling import MISSED_EXIT
+
+    check = res.meta.get("settle_check") or {}
+    if check.get("status") != "missed":
+        return 0
+    print(f"ptes {command}: prescribed times {check['text']}", file=sys.stderr)
+    return MISSED_EXIT
 
 
 def write_outputs(res, out, plot, quiet: bool) -> None:

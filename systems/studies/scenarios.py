@@ -38,6 +38,7 @@ from systems.params.plant_lag import LagKHV
 from systems.params.nonquadratic import LinexKHVLoop, QuarticKHVLoop
 from systems.algorithms.map_loops import map_loop
 from systems.algorithms.plant_loops import hammerstein_loop, wiener_loop
+from systems.studies.settling import scenario_check
 
 LOOP_COLUMNS = ("theta_hat", "z", "Gamma", "H_hat", "y", "theta")
 ERROR_COLUMNS = ("theta_err", "z_err", "Gamma_err", "H_err")
@@ -59,6 +60,7 @@ class Scenario:
     description: str
     record_every: float = 0.01
     dither: bool = True          # False: no dither in the diagram (averaged systems), dt not tied to omega
+    loop: Callable | None = None  # loop(p, plant=...): the scenario's controller on another plant
 
     def parameters(self) -> list:
         """The declared parameters (systems.params.declare.Declared) of this scenario."""
@@ -79,15 +81,15 @@ class Scenario:
 
 SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
     Scenario("scalar", ScalarKHVLoop, closed_loop, 100.0, 1e-4, LOOP_COLUMNS,
-             "KHV PT-ES, scalar map with delay D = 5 s (paper's scalar example)"),
+             "KHV PT-ES, scalar map with delay D = 5 s (paper's scalar example)", loop=closed_loop),
     Scenario("scalar-exp", ScalarExpLoop, exp_closed_loop, 100.0, 1e-4, LOOP_COLUMNS,
-             "exponential delay-compensated Newton ES baseline, same map and start"),
+             "exponential delay-compensated Newton ES baseline, same map and start", loop=exp_closed_loop),
     Scenario("multivar", MultivarKHVLoop, multivar_closed_loop, 60.0, 1e-4, LOOP_COLUMNS,
-             "KHV PT multivariable ES, delay-free 2-D map (dither 50 omega, 70 omega; omega = 10)"),
+             "KHV PT multivariable ES, delay-free 2-D map (dither 50 omega, 70 omega; omega = 10)", loop=multivar_closed_loop),
     Scenario("multivar-exp", MultivarExpLoop, exp_multivar_closed_loop, 60.0, 1e-4, LOOP_COLUMNS,
-             "multivariable exponential Newton ES baseline, same map and start"),
+             "multivariable exponential Newton ES baseline, same map and start", loop=exp_multivar_closed_loop),
     Scenario("alt", AltKHVLoop, alt_closed_loop, 80.0, 1e-4, LOOP_COLUMNS,
-             "alternative delay-free KHV algorithm (no z-filter), T = 5 s, settles in 10T"),
+             "alternative delay-free KHV algorithm (no z-filter), T = 5 s, settles in 10T", loop=alt_closed_loop),
     Scenario("integrator", IntegratorDemo, integrator_demo, 6.0, 1e-4, ("x", "K_T", "u", "v"),
              "dead-beat single integrator x' = -K_T x(t - T) + v (Figures 1, 2)"),
     Scenario("averaged", ScalarKHVLoop, averaged_khv, 100.0, 1e-4, ERROR_COLUMNS,
@@ -95,13 +97,13 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
     Scenario("averaged-exp", ScalarExpLoop, averaged_exp, 100.0, 1e-4, ERROR_COLUMNS,
              "averaged error dynamics of the exponential baseline (Figure 6)", dither=False),
     Scenario("hammerstein", LagKHV, hammerstein_loop, 100.0, 1e-4, LOOP_COLUMNS,
-             "scalar KHV PT-ES, Hammerstein plant: the paper's map, then the lag 1/(tau_lag s + 1)"),
+             "scalar KHV PT-ES, Hammerstein plant: the paper's map, then the lag 1/(tau_lag s + 1)", loop=closed_loop),
     Scenario("wiener", LagKHV, wiener_loop, 100.0, 1e-4, LOOP_COLUMNS,
-             "scalar KHV PT-ES, Wiener plant: the lag 1/(tau_lag s + 1), then the paper's map"),
+             "scalar KHV PT-ES, Wiener plant: the lag 1/(tau_lag s + 1), then the paper's map", loop=closed_loop),
     Scenario("quartic", QuarticKHVLoop, map_loop, 60.0, 1e-4, LOOP_COLUMNS,
-             "scalar KHV PT-ES, quartic map y = y* - c4 (theta - theta*)^4, D = 1 s (docs/tuning.md)"),
+             "scalar KHV PT-ES, quartic map y = y* - c4 (theta - theta*)^4, D = 1 s (docs/tuning.md)", loop=closed_loop),
     Scenario("linex", LinexKHVLoop, map_loop, 40.0, 1e-4, LOOP_COLUMNS,
-             "scalar KHV PT-ES, asymmetric map y = y* + H*/b^2 (exp(b u) - b u - 1), D = 1 s (docs/tuning.md)"),
+             "scalar KHV PT-ES, asymmetric map y = y* + H*/b^2 (exp(b u) - b u - 1), D = 1 s (docs/tuning.md)", loop=closed_loop),
 )}
 
 
@@ -136,7 +138,8 @@ def design_values(p) -> dict:
 
 def simulate(sc: Scenario, p, t_end: float | None = None, dt: float | None = None,
              record_every: float | None = None, progress: Callable | None = None,
-             chunks: int = 100, backend: str | None = None, on_nonfinite: str = "raise") -> Result:
+             chunks: int = 100, backend: str | None = None, on_nonfinite: str = "raise",
+             plant=None, optimum: bool | None = None) -> Result:
     """Run scenario ``sc`` with parameters ``p`` and return the record.
 
     backend: "c" (the generated C kernel, built with the system C compiler), "numba" or
@@ -146,6 +149,11 @@ def simulate(sc: Scenario, p, t_end: float | None = None, dt: float | None = Non
     pieces give the same numbers as one call: a piece ends on the step grid).
     on_nonfinite: as in Simulator.simulate; the DivergenceError's result (and the
     records 'warn' returns) are this function's record up to the divergence.
+    plant: a plant Diagram of your own (input theta, output y) in place of the scenario's map,
+    run with the scenario's controller (``sc.loop``); the summary then checks the prescribed
+    times against theta_star and H_star only with ``optimum=True`` (the caller says that they
+    are the plant's; default: True for the scenario's map, False for a plant of your own).
+    meta["settle_check"]: whether the run met its prescribed times (systems.studies.settling).
     """
     wall = time.perf_counter()
     t_end = sc.t_end if t_end is None else float(t_end)
@@ -154,7 +162,14 @@ def simulate(sc: Scenario, p, t_end: float | None = None, dt: float | None = Non
     dt = sc.dt if dt is None else dt
     dt = p.check_dt(dt) if sc.dither else p.check_dt(dt, dither=False)
     every = decimation(sc.record_every if record_every is None else record_every, dt)
-    diagram = sc.build(p)
+    if plant is None:
+        diagram = sc.build(p)
+    elif sc.loop is None:
+        raise ValueError(f"--plant: scenario {sc.name!r} has no plant port (its diagram is not a "
+                         f"controller and a plant); one of {', '.join(n for n, s in SCENARIOS.items() if s.loop)}")
+    else:
+        diagram = sc.loop(p, plant=plant)
+    optimum = (plant is None) if optimum is None else bool(optimum)
     sim = Simulator(diagram, dt, backend=backend)
     record = list(sc.columns)
     n_total = int(math.floor(t_end / dt + 1e-9))
@@ -183,4 +198,8 @@ def simulate(sc: Scenario, p, t_end: float | None = None, dt: float | None = Non
         parts.append(exc.result)
         exc.result = joined(diverged=exc)
         raise
-    return joined()
+    res = joined(optimum=optimum)
+    check = scenario_check(res, p)
+    if check is not None:
+        res.meta["settle_check"] = check
+    return res
