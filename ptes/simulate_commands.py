@@ -15,12 +15,13 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from blocks.engine.backends import BACKENDS
 from blocks.engine.divergence import DivergenceError
 from blocks.suggest import unknown_name
-from systems.studies.cli_tools import (check_output_path, parse_assignments, progress_bar, write_diverged,
-                                       write_outputs)
+from systems.studies.cli_tools import (check_output_path, parse_assignments, progress_bar, settle_status,
+                                       write_diverged, write_outputs)
 from systems.studies.scenarios import SCENARIOS, get, simulate
 
 
@@ -46,16 +47,32 @@ def scenario_name(text: str) -> str:
     return text
 
 
+def chosen_scenario(args):
+    """SCENARIO, SCENARIO --plant FILE.py:FUNC, or --diagram FILE.py:FUNC [--params FILE.py:CLASS]."""
+    if args.plant is None and args.diagram is None:
+        if args.params is not None:
+            raise ValueError("--params FILE.py:CLASS goes with --diagram FILE.py:FUNC")
+        if args.scenario is None:
+            raise ValueError("give a SCENARIO (one of: " + ", ".join(SCENARIOS) + "), or --diagram "
+                             "FILE.py:FUNC for a diagram of your own")
+        return get(args.scenario)
+    from systems.studies.own_scenarios import own_scenario
+    return own_scenario(args.plant, args.scenario, args.diagram, args.params)
+
+
 def cmd_simulate(args) -> int:
-    sc = get(args.scenario)
+    sc = chosen_scenario(args)
     strings = {d.name for d in sc.parameters() if d.kind == "choice"}
-    p = sc.make_params(**parse_assignments(args.set, strings=strings))
+    sets = parse_assignments(args.set, strings=strings)
+    p = sc.make_params(**sets)
     check_output_path("--out", args.out)
     check_output_path("--plot", args.plot)
-    bar = progress_bar(f"ptes simulate {sc.name}", args.quiet)
+    label = args.scenario or Path(args.diagram).name
+    bar = progress_bar(f"ptes simulate {label}", args.quiet)
+    optimum = None if args.plant is None else {"theta_star", "H_star"} <= set(sets)
     try:
         res = simulate(sc, p, t_end=args.t_end, dt=args.dt, record_every=args.record_every,
-                       progress=bar, backend=args.backend)
+                       progress=bar, backend=args.backend, optimum=optimum)
     except DivergenceError as exc:           # exit 3 (cli_tools.run), the records up to then kept
         if bar is not None:
             bar.close()
@@ -66,7 +83,7 @@ def cmd_simulate(args) -> int:
         if bar is not None:
             bar.close()
     write_outputs(res, args.out, args.plot, args.quiet)
-    return 0
+    return settle_status(res, "simulate")
 
 
 def cmd_figures(args) -> int:
@@ -124,13 +141,28 @@ def cmd_scenarios(args) -> int:
     return 0
 
 
+def own_options(ap) -> None:
+    """--plant, --diagram and --params of simulate and sweep (systems.studies.own_scenarios)."""
+    ap.add_argument("--plant", default=None, metavar="FILE.py:FUNC",
+                    help="run SCENARIO's controller on your plant: FUNC() returns a blocks.Diagram with "
+                         "the input theta and the output y (docs/own_models.md); the prescribed times are "
+                         "checked against --set theta_star and H_star when both are given")
+    ap.add_argument("--diagram", default=None, metavar="FILE.py:FUNC",
+                    help="run a whole diagram of your own instead of a SCENARIO: FUNC() (FUNC(params) "
+                         "with --params) returns a blocks.Diagram; its exposed outputs are recorded")
+    ap.add_argument("--params", default=None, metavar="FILE.py:CLASS",
+                    help="the --diagram's parameter class (declared with systems.params.declare.param): "
+                         "its fields are the --set names")
+
+
 def register(sub) -> None:
     """Add simulate, sweep, figures and scenarios to the `ptes` subparsers."""
     names = list(SCENARIOS)
     sim = sub.add_parser("simulate", help="run one scenario, write CSV / PNG",
                          description="Run a scenario (defaults: the paper's examples).")
-    sim.add_argument("scenario", metavar="SCENARIO", choices=names, type=scenario_name,
-                     help="one of: " + ", ".join(names))
+    sim.add_argument("scenario", metavar="SCENARIO", choices=names, type=scenario_name, nargs="?",
+                     help="one of: " + ", ".join(names) + " (none with --diagram)")
+    own_options(sim)
     sim.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help=_set_help())
     sim.add_argument("--t-end", type=float, default=None, metavar="S", help="final time (s)")
     sim.add_argument("--dt", type=float, default=None, metavar="S", help="RK4 step (s)")

@@ -61,6 +61,7 @@ class Scenario:
     record_every: float = 0.01
     dither: bool = True          # False: no dither in the diagram (averaged systems), dt not tied to omega
     loop: Callable | None = None  # loop(p, plant=...): the scenario's controller on another plant
+    optimum: bool = True         # the parameter set's theta_star, H_star are the plant's optimum
 
     def parameters(self) -> list:
         """The declared parameters (systems.params.declare.Declared) of this scenario."""
@@ -108,6 +109,11 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
 
 
 def get(name: str) -> Scenario:
+    """A registered scenario, or one of your own by its key (systems.studies.own_scenarios)."""
+    from systems.studies import own_scenarios
+
+    if own_scenarios.is_own(name):
+        return own_scenarios.get(name)
     try:
         return SCENARIOS[name]
     except KeyError:
@@ -139,7 +145,7 @@ def design_values(p) -> dict:
 def simulate(sc: Scenario, p, t_end: float | None = None, dt: float | None = None,
              record_every: float | None = None, progress: Callable | None = None,
              chunks: int = 100, backend: str | None = None, on_nonfinite: str = "raise",
-             plant=None, optimum: bool | None = None) -> Result:
+             optimum: bool | None = None) -> Result:
     """Run scenario ``sc`` with parameters ``p`` and return the record.
 
     backend: "c" (the generated C kernel, built with the system C compiler), "numba" or
@@ -149,29 +155,30 @@ def simulate(sc: Scenario, p, t_end: float | None = None, dt: float | None = Non
     pieces give the same numbers as one call: a piece ends on the step grid).
     on_nonfinite: as in Simulator.simulate; the DivergenceError's result (and the
     records 'warn' returns) are this function's record up to the divergence.
-    plant: a plant Diagram of your own (input theta, output y) in place of the scenario's map,
-    run with the scenario's controller (``sc.loop``); the summary then checks the prescribed
-    times against theta_star and H_star only with ``optimum=True`` (the caller says that they
-    are the plant's; default: True for the scenario's map, False for a plant of your own).
+    optimum: whether p's theta_star and H_star are the plant's optimum, against which the
+    prescribed times are checked (default ``sc.optimum``: True for the scenario's map, False
+    for a plant of your own, systems.studies.own_scenarios).
     meta["settle_check"]: whether the run met its prescribed times (systems.studies.settling).
     """
     wall = time.perf_counter()
+    if t_end is None and math.isnan(sc.t_end):
+        raise ValueError(f"--t-end: {sc.description} has no default horizon; give --t-end S")
     t_end = sc.t_end if t_end is None else float(t_end)
     if not math.isfinite(t_end) or t_end <= 0:
         raise ValueError(f"t_end = {t_end!r} must be a finite number > 0")
     dt = sc.dt if dt is None else dt
-    dt = p.check_dt(dt) if sc.dither else p.check_dt(dt, dither=False)
-    every = decimation(sc.record_every if record_every is None else record_every, dt)
-    if plant is None:
-        diagram = sc.build(p)
-    elif sc.loop is None:
-        raise ValueError(f"--plant: scenario {sc.name!r} has no plant port (its diagram is not a "
-                         f"controller and a plant); one of {', '.join(n for n, s in SCENARIOS.items() if s.loop)}")
+    if not hasattr(p, "check_dt"):           # a diagram of your own without a parameter class's check
+        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+            raise ValueError(f"--dt {dt!r} must be a finite number > 0")
     else:
-        diagram = sc.loop(p, plant=plant)
-    optimum = (plant is None) if optimum is None else bool(optimum)
+        dt = p.check_dt(dt) if sc.dither else p.check_dt(dt, dither=False)
+    every = decimation(sc.record_every if record_every is None else record_every, dt)
+    diagram = sc.build(p)
+    optimum = sc.optimum if optimum is None else bool(optimum)
     sim = Simulator(diagram, dt, backend=backend)
     record = list(sc.columns)
+    units = {c: diagram.port_doc.get(c, (UNITS.get(c),))[0] or UNITS.get(c) for c in record}
+    units = {c: u for c, u in units.items() if u}
     n_total = int(math.floor(t_end / dt + 1e-9))
     ends = [t_end]
     if progress is not None:
@@ -181,7 +188,7 @@ def simulate(sc: Scenario, p, t_end: float | None = None, dt: float | None = Non
 
     def joined(**more):
         meta = {"title": f"{sc.name}: {sc.description}", "scenario": sc.name, "params": p, "dt": dt,
-                "backend": sim.backend, "units": {c: UNITS[c] for c in record if c in UNITS},
+                "backend": sim.backend, "units": units,
                 "design": design_values(p), "settle": settle_marks(p),
                 "notes": [p.settle_caveat] if getattr(p, "settle_caveat", "") else [],
                 "wall_s": time.perf_counter() - wall, **more}
@@ -198,8 +205,8 @@ def simulate(sc: Scenario, p, t_end: float | None = None, dt: float | None = Non
         parts.append(exc.result)
         exc.result = joined(diverged=exc)
         raise
-    res = joined(optimum=optimum)
-    check = scenario_check(res, p)
+    res = joined()
+    check = scenario_check(res, p, optimum)
     if check is not None:
         res.meta["settle_check"] = check
     return res

@@ -64,13 +64,12 @@ def settle_check(res, settle, theta_star=None, H_star=None, band: float = BAND) 
             "text": "missed (converged late): " + "; ".join(w for w in why if w)}
 
 
-def scenario_check(res, p, band: float = BAND) -> dict | None:
+def scenario_check(res, p, optimum: bool = True, band: float = BAND) -> dict | None:
     """The settle check of a scenario run with parameter set ``p`` (None: it prescribes no
-    settle times). The optimum is the loop set's map's (theta_star, H_star); ``optimum=False``
-    on the result's meta (a plant of your own) leaves it unknown."""
+    settle times). The optimum is p's theta_star and H_star (the loop set's map's);
+    ``optimum=False`` (a plant of your own) leaves it unknown."""
     settle = getattr(p, "settle", None)
     if settle is None:
         return None
-    known = res.meta.get("optimum", True)
-    ts, hs = (getattr(p, "theta_star", None), getattr(p, "H_star", None)) if known else (None, None)
+    ts, hs = (getattr(p, "theta_star", None), getattr(p, "H_star", None)) if optimum else (None, None)
     return settle_check(res, settle, ts, hs, band)
