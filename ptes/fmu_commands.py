@@ -17,8 +17,8 @@ from pathlib import Path
 
 from fmu_build.host.cosim import run_cosim
 from blocks.engine.divergence import DivergenceError
-from systems.studies.cli_tools import (check_output_path, parse_assignments, progress_bar, write_diverged,
-                                       write_outputs)
+from systems.studies.cli_tools import (check_output_path, parse_assignments, progress_bar, settle_status,
+                                       write_diverged, write_outputs)
 
 
 def cmd_fmu_build(args) -> int:
@@ -86,7 +86,7 @@ def cmd_cosim(args) -> int:
             bar.close()
     res.meta["title"] = title()
     write_outputs(res, args.out, args.plot, args.quiet)
-    return 0
+    return settle_status(res, "cosim")
 
 
 def cmd_demo(args) -> int:

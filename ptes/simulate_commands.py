@@ -100,11 +100,12 @@ def cmd_figures(args) -> int:
 def cmd_sweep(args) -> int:
     from systems.studies.sweep import sweep
 
+    sc = chosen_scenario(args)
     check_output_path("--out", args.out)
     check_output_path("--plot", args.plot)
-    bar = progress_bar(f"ptes sweep {args.scenario}", args.quiet, unit="runs")
+    bar = progress_bar(f"ptes sweep {args.scenario or Path(args.diagram).name}", args.quiet, unit="runs")
     try:
-        res = sweep(args.scenario, args.vary, args.set, samples=args.samples, seed=args.seed,
+        res = sweep(sc.name, args.vary, args.set, samples=args.samples, seed=args.seed,
                     t_end=args.t_end, dt=args.dt, record_every=args.record_every, band=args.band,
                     workers=args.workers, dask=args.dask, out=args.out, resume=args.resume,
                     progress=bar, backend=args.backend, plot=args.plot)
@@ -178,8 +179,9 @@ def register(sub) -> None:
                         "one CSV row of metrics per run", description="Sweep SCENARIO's parameters "
                         "(docs/sweeps.md): one row per run with theta_err, Gamma_err, settle_time, "
                         "status and wall_s.")
-    sw.add_argument("scenario", metavar="SCENARIO", choices=names, type=scenario_name,
-                    help="scalar, multivar or alt")
+    sw.add_argument("scenario", metavar="SCENARIO", choices=names, type=scenario_name, nargs="?",
+                    help="scalar, multivar or alt (none with --diagram)")
+    own_options(sw)
     sw.add_argument("--vary", action="append", default=[], metavar="NAME=SPEC", required=True,
                     help="lo:hi:count (even), lo:hi:count:log (geometric) or 'v1;v2;...' (a list, "
                          "values as in --set); several form the grid; delta_zeta, delta_xi vary "

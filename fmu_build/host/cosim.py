@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 
 def _experiment(path) -> tuple:
     from fmu_build.host.archive import read_description
@@ -26,6 +28,7 @@ def run_cosim(controller=None, plant=None, ssp=None, t_end=None, step=None, reco
     from fmu_build.host.archive import check_archive, read_description
     from fmu_build.host.master import CoSimDiverged, CoSimError
     from fmu_build.host.loops import controller_plant, from_ssp, ptes_columns, ptes_units
+    from systems.studies.settling import settle_check
 
     if ssp:
         if controller or plant:
@@ -46,15 +49,19 @@ def run_cosim(controller=None, plant=None, ssp=None, t_end=None, step=None, reco
         raise CoSimError(f"--record-every = {record_every!r} must be a finite number > 0")
     every = max(1, int(round(record_every / step))) if record_every else 1
 
-    def layout(res):
+    def layout(res, check=True):
         if any(n.startswith("ctrl.") for n in res.columns):
             res = Result(res.t, ptes_columns(res), {**res.meta, "units": ptes_units(res)})
-        res.meta.update(prescribed_times(sim))
+        times = prescribed_times(sim)
+        settle, optimum = times.pop("settle_times", None), times.pop("optimum", (None, None))
+        res.meta.update(times)
+        if check and settle is not None:
+            res.meta["settle_check"] = settle_check(res, settle, *optimum)
         return res
     try:
         res = sim.run(t_end, step, t_start=t0 or 0.0, every=every, progress=progress)
     except CoSimDiverged as exc:              # its records, in the same layout
-        exc.result = layout(exc.result)
+        exc.result = layout(exc.result, check=False)
         raise
     return layout(res)
 
@@ -77,7 +84,7 @@ def prescribed_times(sim) -> dict:
             spec = builtin.get_spec(f.md.modelName)
         except (KeyError, ValueError):
             continue
-        vals = {v.name: _start(v) for v in f.md.modelVariables if v.causality == "parameter" and v.start is not None}
+        vals = _parameter_values(f.md, spec)
         vals.update({k.split(".", 1)[1]: v for k, v in sim.parameters.items() if k.startswith(inst + ".")})
         try:
             loop[inst] = (spec, collect(spec, vals))
@@ -98,7 +105,30 @@ def prescribed_times(sim) -> dict:
         return {}
     histories = [vals["map_history"] for inst, (_, vals) in loop.items() if inst != ctrl[0] and "map_history" in vals]
     caveat = p.history_caveat(str(histories[0])) if len(histories) == 1 and hasattr(p, "history_caveat") else ""
-    return {"settle": settle_marks(p), "notes": [caveat] if caveat else []}
+    out = {"settle": settle_marks(p), "notes": [caveat] if caveat else []}
+    maps = [vals for inst, (_, vals) in loop.items() if inst != ctrl[0] and {"theta_star", "H_star"} <= set(vals)]
+    if len(maps) == 1:                       # the plant's optimum: the settle check of the run
+        ts, hs = np.asarray(maps[0]["theta_star"], dtype=float), np.asarray(maps[0]["H_star"], dtype=float)
+        out["optimum"] = (ts, hs.reshape(ts.size, ts.size) if ts.ndim and hs.size > 1 else hs)
+    out["settle_times"] = p.settle
+    return out
+
+
+def _parameter_values(md, spec) -> dict:
+    """The start values of a model description's parameters by the spec's (FMI 2.0) names: an
+    FMI 3.0 array variable (zeta0 = "0.0 1.0") gives the entries of the names of its key."""
+    vals = {}
+    for v in md.modelVariables:
+        if v.causality != "parameter" or v.start is None:
+            continue
+        if getattr(v, "dimensions", None):
+            entries = str(v.start).split()
+            for w in spec.parameters:
+                if w.key == v.name and w.index < len(entries):
+                    vals[w.name] = float(entries[w.index])
+        else:
+            vals[v.name] = _start(v)
+    return vals
 
 
 def _start(v):

@@ -98,11 +98,24 @@ class SweepResult(Result):
             k = int(np.nanargmax(err))
             lines.append(f"  theta_err: max {err[k]:.3g} (run {int(self.t[k])}), "
                          f"median {np.nanmedian(err):.3g}")
+        missed = self.settle_counts()
+        if any(missed.values()):
+            lines.append(f"  prescribed times missed: {missed['outside']} runs end outside the band "
+                         f"{self.meta.get('band', 1e-2):g}, {missed['late']} settle after their prescribed time")
         bad = [k for k, s in enumerate(st) if s != "ok"]
         if bad:
             k = bad[0]
             lines.append(f"  first run not ok: run {int(self.t[k])}, {st[k]}: {self['message'][k]}")
         return "\n".join(lines)
+
+    def settle_counts(self) -> dict:
+        """{"outside": runs that end outside the band, "late": runs that enter it after their
+        prescribed time}, of the runs with metrics (not failed) that reach the prescribed time."""
+        settle = np.asarray(self["settle_time"], dtype=float)
+        due = np.asarray(self["prescribed_time"], dtype=float)
+        measured = np.isfinite(np.asarray(self["theta_err"], dtype=float))   # ran past its prescribed time
+        return {"outside": int(np.sum(measured & np.isnan(settle))),
+                "late": int(np.sum(measured & (settle > due + 1e-9)))}
 
     def not_ok_note(self) -> str:
         """'' when every run is ok, else one line saying how many are not, and which codes."""
@@ -187,6 +200,11 @@ def sweep(scenario: str, vary, set=(), samples: int | None = None, seed: int | N
     backend = resolve_backend(backend)      # None: C where a compiler is found, else numba
     sc = sweep_scenario(scenario)
     plan = make_plan(sc, _as_list(vary), _as_list(set), samples, seed)
+    if not sc.optimum and not {"theta_star", "H_star"} <= {*plan.names, *plan.fixed}:
+        raise ValueError("--plant: the sweep measures theta_err and Gamma_err against theta_star and "
+                         "H_star; give your plant's optimum, e.g. --set theta_star=2 --set H_star=-0.8")
+    if t_end is None and math.isnan(sc.t_end):
+        raise ValueError(f"--t-end: {sc.description} has no default horizon; give --t-end S")
     t_end = sc.t_end if t_end is None else float(t_end)
     for opt, v in (("--t-end", t_end), ("--band", band), ("--dt", dt), ("--record-every", record_every)):
         if v is not None and not (math.isfinite(float(v)) and float(v) > 0):
