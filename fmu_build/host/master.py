@@ -190,13 +190,20 @@ class CoSimulation:
                 f.close()
 
     def _initialize(self, t_start):
-        for f in self.fmus.values():
-            f.start(t_start)
+        sets = []                                  # converted before any FMU starts: a bad value names --set
         for ref, value in list(self.parameters.items()) + list(self.inputs.items()):
             inst, var = _split(ref)
             f = self.fmus[inst]
             setter, conv = f.setter(var)
-            values = [conv(x) for x in np.ravel(value)] if conv is float else [conv(value)]   # arrays: all values
+            try:
+                values = [conv(x) for x in np.ravel(value)] if conv is float else [conv(value)]   # arrays: all values
+            except (TypeError, ValueError):
+                raise CoSimError(f"--set {ref}={value}: {value!r} is not a number ({ref} is a "
+                                 f"{f.vars[var].type} variable)") from None
+            sets.append((f, ref, value, setter, var, values))
+        for f in self.fmus.values():
+            f.start(t_start)
+        for f, ref, value, setter, var, values in sets:
             f.call(f"setting {ref} = {value!r}", setter, [f.vars[var].valueReference], values)
         for f in self.fmus.values():
             f.exit_initialization()

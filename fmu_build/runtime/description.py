@@ -1,10 +1,16 @@
 """What the model description needs beyond pythonfmu 0.7.0's: units, output dependencies,
-InitialUnknowns (without them ``fmpy validate`` fails)."""
+InitialUnknowns (without them ``fmpy validate`` fails), start values that round-trip."""
 from __future__ import annotations
 
+import math
 from xml.etree.ElementTree import Element, SubElement
 
 UNITS = {"s": {"s": 1}, "rad/s": {"rad": 1, "s": -1}, "1/s": {"s": -1}, "1": {}}
+
+
+def _double(x: float) -> str:
+    """xs:double text that reads back to the same float64 (pythonfmu writes 16 digits)."""
+    return {math.inf: "INF", -math.inf: "-INF"}.get(x, "NaN" if math.isnan(x) else repr(x))
 
 
 def complete_description(root, spec, names: list):
@@ -14,8 +20,8 @@ def complete_description(root, spec, names: list):
     used = set()
     for elem, v in zip(root.find("ModelVariables"), spec.variables):
         real = elem.find("Real")
-        if real is not None and real.get("start") in ("inf", "-inf"):     # xs:double spelling
-            real.set("start", real.get("start").upper())
+        if real is not None and real.get("start") is not None:
+            real.set("start", _double(float(real.get("start")) if v.start is None else float(v.start)))
         if v.unit is not None and v.vtype == "Real":
             elem.find("Real").set("unit", v.unit)
             used.add(v.unit)

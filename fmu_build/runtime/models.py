@@ -27,6 +27,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from blocks.suggest import did_you_mean
+
 from systems.params.checking import check_values
 from systems.params.declare import choice, declared, param
 from systems.params.rules import step_checks
@@ -237,8 +239,8 @@ def split_settings(model: Model, settings: dict) -> tuple:
     by_name = {d.name: d for d in every + options}
     unknown = [k for k in settings if k not in by_name]
     if unknown:
-        raise ModelError(f"--set {unknown[0]}: {model.name} has no parameter {unknown[0]!r}; its parameters: "
-                         f"{', '.join(sorted(by_name))}")
+        raise ModelError(f"--set {unknown[0]}: {model.name} has no parameter {unknown[0]!r}"
+                         f"{did_you_mean(unknown[0], by_name)}; its parameters: {', '.join(sorted(by_name))}")
     fmu = {d.name for d in own}
     opt = {d.name for d in options}
     pick = lambda keep: {k: coerce(by_name[k], v) for k, v in settings.items() if keep(k)}
