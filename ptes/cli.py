@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ptes import fmu_commands, simulate_commands
+from ptes import fmu_commands, probe_command, simulate_commands
 from systems import __version__
 from systems.studies.cli_tools import run
 
@@ -20,6 +20,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
     simulate_commands.register(sub)
     fmu_commands.register(sub)
+    probe_command.register(sub)
     return ap
 
 
