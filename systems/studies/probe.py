@@ -159,12 +159,12 @@ def estimate(runs: list, s: dict) -> ProbeResult:
     theta0 + delta), as the module doc derives them."""
     minus, mid, plus = runs
     a, delta = s["a"], s["offset"]
-    hessian = (plus.mean - 2.0 * mid.mean + minus.mean) / delta ** 2
+    hessian = (plus.mean - 2.0 * mid.mean + minus.mean) / (delta * delta)
     gradient = (plus.mean - minus.mean) / (2.0 * delta)
     slopes = [gradient - hessian * delta, gradient, gradient + hessian * delta]
-    scale = max(abs(r.mean) for r in runs) + abs(hessian) * delta ** 2
+    scale = max(abs(r.mean) for r in runs) + abs(hessian) * delta * delta
     norm = sum(g * g for g in slopes)
-    if not norm > (1e-9 * scale / (a * delta)) ** 2:
+    if not math.sqrt(norm) > 1e-9 * scale / (a * delta):
         raise ValueError(f"probe: the map is flat at theta0 = {s['theta0']!r} (gradient {gradient!r}, Hessian "
                          f"{hessian!r}): G(j omega) cannot be measured; move theta0 or enlarge a and offset")
     if not abs(hessian) * a * a > 1e-9 * scale:
@@ -172,9 +172,13 @@ def estimate(runs: list, s: dict) -> ProbeResult:
                          "the probe): G(2j omega) cannot be measured; move theta0 or enlarge a")
     G1 = sum(r.first * g for r, g in zip(runs, slopes)) / (a * norm)
     G2 = sum(r.second for r in runs) / (3.0 * hessian * a * a / 4.0)
-    sizes = (max(abs(hessian) * delta ** 2, 1e-300), max(max(abs(r.first) for r in runs), 1e-300),
+    sizes = (max(abs(hessian) * delta * delta, 1e-300), max(max(abs(r.first) for r in runs), 1e-300),
              max(max(abs(r.second) for r in runs), 1e-300))
     drift = max(d / z for r in runs for d, z in zip(r.drift, sizes))
+    if not all(math.isfinite(abs(v)) for v in (G1, G2, gradient, hessian, drift)):
+        raise ValueError(f"probe: the estimates at theta0 = {s['theta0']!r} are not finite (G1 = {G1!r}, G2 = {G2!r}, "
+                         f"gradient {gradient!r}, Hessian {hessian!r}; the means of y {[r.mean for r in runs]}): "
+                         "is the plant stable?")
     return ProbeResult(s["theta0"], a, s["omega"], delta, s["delay"], float(abs(G1)), float(np.angle(G1)),
                        float(abs(G2)), float(np.angle(G2)), float(gradient), float(hessian), float(mid.mean),
                        float(drift), list(runs))
