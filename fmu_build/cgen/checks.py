@@ -2,7 +2,8 @@
 
 ``check_function`` emits ``int ptes_model_check(double *P, double *V, char *msg, size_t n)``
 (called by the glue at fmi*ExitInitializationMode): 0, or 1 with the message
-of the first refusal in ``msg``. Nothing here states a check: they are the check functions of
+of the first refusal in ``msg``. ``comm_function`` emits ``ptes_model_comm_check(P, V, h, msg, n)``
+from the class's ``comm_checks`` (the communication step h; the glue's warning). Nothing here states a check: they are the check functions of
 ``systems.params.checking``, found through the spec's parameter set (``spec.params``, never the
 model's name), translated by ``blocks.engine.c_translate``, so the C messages are the Python
 ones. In order:
@@ -12,12 +13,17 @@ ones. In order:
 2. ``FMUOptions``' checks (dt; the String parameters such as input_mode are checked against
    their choices by the glue's state machine, before these);
 3. the class's ``dt_checks`` with the FMU's dt (dither = 1);
-4. a parameter the build fixed (``probing.analyse``: its value decides the diagram's blocks, or
+4. for a class without ``checks`` (an own model's, which validates in Python code that cannot be
+   translated), the declared ``bounds`` of its Real parameters where they compare the parameter
+   with numbers ("> 0", ">= 0", "0 < a < 1"): the C FMU refuses a value out of them;
+5. a parameter the build fixed (``probing.analyse``: its value decides the diagram's blocks, or
    it is declared ``structural=True``) at another value than the built one is refused, and one
    that must stay > 0 at another value (``fixed.refusals``; in the C FMUs only: the pythonfmu
    FMUs rebuild their diagram).
 """
 from __future__ import annotations
+
+import re
 
 import numpy as np
 
@@ -44,14 +50,14 @@ def pinned_keys(spec) -> set:
 class _Calls:
     """Translated calls of check functions with their arguments resolved for one spec."""
 
-    def __init__(self, spec, reals, unit):
-        self.unit, self.consts, self.lines = unit, [], []
+    def __init__(self, spec, reals, unit, prefix="ptes_check_const"):
+        self.unit, self.consts, self.lines, self.prefix = unit, [], [], prefix
         self.idx: dict = {}
         for i, v in enumerate(reals):
             self.idx.setdefault(v.key, []).append(i)
 
     def const_array(self, values) -> tuple:
-        name = f"ptes_check_const{len(self.consts)}"
+        name = f"{self.prefix}{len(self.consts)}"
         vals = np.ravel(np.asarray(values, dtype=float))
         self.consts.append(f"static double {name}[{vals.size}] = {{{', '.join(_lit(x) for x in vals)}}};")
         return Arr(DBL, vals.size), name
@@ -105,10 +111,61 @@ def check_function(spec, reals, lay, unit, structure=None) -> str:
         calls.call(options, fn, dt)
     for fn in getattr(type(params), "dt_checks", ()) if params is not None else ():
         calls.call(params, fn, dt)
+    if params is not None and not getattr(type(params), "checks", ()):
+        calls.lines += declared_bounds(type(params), calls.idx)
     if structure is not None:
         calls.lines += refusals(reals, structure.fixed, structure.positive, structure.notes)
     else:
         calls.lines += refusals(reals, {k: getattr(spec.params, k) for k in pinned_keys(spec)})
     head = ["int ptes_model_check(double *P, double *V, char *msg, size_t n)", "{",
             "    (void)P; (void)V;"]
+    return "\n".join(calls.consts + head + calls.lines + ["    msg[0] = 0;", "    return 0;", "}", ""])
+
+
+_NUM = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+_FLIP = {"<": ">", "<=": ">="}
+
+
+def bound_tests(name: str, bounds: str) -> list:
+    """[(C operator, number)] that the declared bounds text states for ``name``: "> 0", ">= 0",
+    "< 1", "0 < name < 1", "0 <= name"; [] for text that names other parameters."""
+    n, op = re.escape(name), r"(<=|<|>=|>)"
+    text = (bounds or "").strip()
+    m = re.fullmatch(rf"{op}\s*({_NUM})", text)
+    if m:
+        return [(m.group(1), float(m.group(2)))]
+    m = re.fullmatch(rf"({_NUM})\s*(<=|<)\s*{n}(?:\s*(<=|<)\s*({_NUM}))?", text)
+    if not m:
+        return []
+    tests = [(_FLIP[m.group(2)], float(m.group(1)))]
+    return tests + ([(m.group(3), float(m.group(4)))] if m.group(3) else [])
+
+
+def declared_bounds(cls, idx: dict) -> list:
+    """C lines refusing a Real parameter out of its declared bounds (see the module docstring):
+    "invalid parameter: D = 0.0 must be > 0 (its declared bounds)"."""
+    lines = []
+    for d in declared(cls):
+        if d.kind != "real" or d.name not in idx or not d.bounds:
+            continue
+        tests = bound_tests(d.name, d.bounds)
+        if not tests:
+            continue
+        x = f"P[{idx[d.name][0]}]"
+        cond = " && ".join(f"{x} {op} {_lit(v)}" for op, v in tests)
+        text = d.bounds.strip().replace('"', '\\"')
+        lines.append(f"    if (!({cond})) {{ char r[40]; snprintf(msg, n, \"{d.name} = %s must be {text} (its declared "
+                     f"bounds)\", ptes_repr({x}, r)); return 1; }}")
+    return lines
+
+
+def comm_function(spec, reals, unit) -> str:
+    """C: ``int ptes_model_comm_check(P, V, h, msg, n)``: 0, or 1 with the message of the first of the
+    class's ``comm_checks`` that the communication step h fails (the glue warns with it)."""
+    calls = _Calls(spec, reals, unit, "ptes_comm_const")
+    params = spec.params
+    for fn in getattr(type(params), "comm_checks", ()) if params is not None else ():
+        calls.call(params, fn, {"h": (DBL, "h")})
+    head = ["int ptes_model_comm_check(double *P, double *V, double h, char *msg, size_t n)", "{",
+            "    (void)P; (void)V; (void)h; (void)n;"]
     return "\n".join(calls.consts + head + calls.lines + ["    msg[0] = 0;", "    return 0;", "}", ""])

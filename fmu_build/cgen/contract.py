@@ -136,7 +136,8 @@ void ptes_model_fill(double *P, double *V, const int64_t *caps, double *F, int64
 void ptes_model_port(double *C, const int32_t *choice, double dt);
 void ptes_model_hold(double *F, int64_t *I, const double *u);
 int ptes_model_check(double *P, double *V, char *msg, size_t n);
-int ptes_model_arrays_ok(const double *F, int64_t nF, const int64_t *I, const double *C);
+int ptes_model_comm_check(double *P, double *V, double h, char *msg, size_t n);
+int ptes_model_arrays_ok(const double *F, int64_t nF, const int64_t *I, const double *C, const double *P);
 
 /* provided by the glue (ptes_text.c) for the checks' messages: Python's repr of a float, a list */
 const char *ptes_repr(double x, char *buf);

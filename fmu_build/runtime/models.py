@@ -131,6 +131,7 @@ class Built:
     feedthrough: bool              # does an output depend on an input at the same instant?
     delay_only: bool = False       # does every input feed nothing but transport delays?
     sample_lag: bool = False       # is each input sample used one communication step late?
+    params: object = None          # the parameter set it was built from (its class names the comm_checks)
 
 
 @dataclass
@@ -280,6 +281,7 @@ def spec_of(model: Model, settings: dict | None = None, feedthrough: bool | None
         opts = FMUOptions(vals["dt"], str(vals["input_mode"]))
         dt = q.check_dt(opts.dt) if hasattr(q, "check_dt") else opts.dt
         built = built_of(diagram_of(model, q), dt, opts.input_mode)
+        built.params = q
         if late:
             built.sample_lag = SAMPLE_LAG[ControllerOptions(str(vals["master_order"])).master_order]
         return built

@@ -10,21 +10,29 @@ input, the parameters, the FMI state) is in the FMU state.
 FMI statuses. pythonfmu 0.7.0 maps a Python callback that raises to fmi2Fatal
 (there is no path to fmi2Error) and, in doing so, drops one reference to the
 instance, its class and its log queue more than it owns (the destructor drops
-them again). So:
+them again); its doStep says fmi2OK (True) or fmi2Discard (False), nothing else.
+Every message is logged with the status its call returns. So:
   * a refused call (a call the FMI 2.0 state machine forbids in the current
     state, an unknown value reference, a variable of another type, setting an
     output, a fixed parameter after initialisation, invalid parameters at
-    exitInitializationMode) logs an error naming what was wrong and raises:
-    fmi2Fatal, with the references given back first (``fmi_guard``), so the
-    instance stays intact and fmi2FreeInstance frees it cleanly;
-  * doStep never raises: a non-finite input, a wrong start time, a bad step or
-    doStep outside stepping mode is logged and gives fmi2Discard with nothing
-    changed, so a master may fix the cause and retry; a step whose state goes
-    non-finite stops at that time (blocks.engine.divergence), logs the time, the
-    block and the state, and gives fmi2Discard too (the outputs are those of that time);
-  * a corrupt serialized state is found by fmi2DeSerializeFMUstate (called on
-    the class, so no instance could be named) and reported, and refused, by the
-    fmi2SetFMUstate that tries to use it.
+    exitInitializationMode, a stop time before the start) logs a fatal message
+    naming what was wrong and raises: fmi2Fatal, with the references given back
+    first (``fmi_guard``), so the instance stays intact and fmi2FreeInstance
+    frees it cleanly;
+  * doStep never raises: a non-finite input, a wrong start time, a bad step, a
+    step past the stop time or of more than ``step_rules.MAX_STEPS`` internal
+    steps (the C FMUs: fmi2Error) or doStep outside stepping mode is logged and
+    gives fmi2Discard with nothing changed, so a master may fix the cause and
+    retry; a step whose state goes non-finite stops at that time
+    (blocks.engine.divergence), logs the time, the block and the state, and gives
+    fmi2Discard too (the outputs are those of that time);
+  * what the C FMUs say with fmi2Warning (the first step longer than the
+    model's ``comm_checks`` allow, a Gamma guard acting; a non-finite input set,
+    which the C FMUs discard) is logged with fmi2OK, the status of the call, in
+    the category logStatusWarning;
+  * a corrupt serialized state (its checksum, ``state_codec``) is found by
+    fmi2DeSerializeFMUstate (called on the class, so no instance could be named)
+    and reported, and refused, by the fmi2SetFMUstate that tries to use it.
 """
 from __future__ import annotations
 
@@ -41,6 +49,7 @@ from fmu_build.runtime.description import complete_description
 from fmu_build.runtime.fmi_guard import FMUCallRefused, fmi_callback, hold_refs, vr_text
 from fmu_build.runtime.record import spec_from_record
 from fmu_build.runtime.slave_state import SlaveState
+from fmu_build.runtime.step_rules import coarse_warning, step_refusal
 
 #: the package this module was imported under ("ptes_<model>_<hash>" inside an FMU)
 PACKAGE = __name__.rsplit(".", 3)[0] if __name__.count(".") >= 3 else None
@@ -104,6 +113,8 @@ class PTESSlave(SlaveState, Fmi2Slave):
         self._u = [self._vals[vr] for vr in self._in_vr]
         self._width = len(self._in_vr)
         self._t_start = t0
+        self._t_stop = None                    # the stop time of fmi2SetupExperiment, if defined
+        self._warned = False                   # the coarse-step warning was given
         self._bad = None                       # (name, value) of a non-finite input
         self._failed = None                    # reason after an unexpected error in a step
         self._set_phase("instantiated")
@@ -129,7 +140,7 @@ class PTESSlave(SlaveState, Fmi2Slave):
                        and self._bad is None and self._failed is None)
 
     def _refuse(self, msg: str):
-        self.log(msg, Fmi2Status.error)
+        self.log(msg, Fmi2Status.fatal)      # logged with the status the call returns (pythonfmu: fatal)
         raise FMUCallRefused(msg)
 
     # --- variables ------------------------------------------------------------------
@@ -179,7 +190,7 @@ class PTESSlave(SlaveState, Fmi2Slave):
             if not math.isfinite(x):
                 self._bad = (name, x)
                 self.log(f"input {name} = {x!r} is not finite: the next doStep is "
-                         "rejected and the state is left unchanged", Fmi2Status.error)
+                         "rejected and the state is left unchanged", Fmi2Status.ok, "logStatusWarning")
             elif self._bad is not None and all(math.isfinite(u) for u in self._u):
                 self._bad = None
             self._dirty = self._ft
@@ -298,7 +309,11 @@ class PTESSlave(SlaveState, Fmi2Slave):
         self._expect("fmi2SetupExperiment", "instantiated")
         if not math.isfinite(start_time):
             self._refuse(f"fmi2SetupExperiment: start time {start_time!r} must be finite")
+        if stop_time is not None and not (math.isfinite(stop_time) and stop_time >= start_time):
+            self._refuse(f"fmi2SetupExperiment: stop time {stop_time!r} must be finite and >= the start time "
+                         f"{float(start_time)!r}")
         self._t_start = float(start_time)
+        self._t_stop = None if stop_time is None else float(stop_time)
 
     @fmi_callback
     def enter_initialization_mode(self):
@@ -345,6 +360,8 @@ class PTESSlave(SlaveState, Fmi2Slave):
         self._src, self._item = src, sim.F.item
         self._watch_seen = [self._item(o) for o in self._watch]
         self._ft = bool(built.feedthrough)
+        self._pset, self._dt = built.params, float(built.dt)
+        self._h_quiet = 0.0                    # the longest step known to pass the comm_checks
         self._update_ready()
         self._refresh_feedthrough()
 
@@ -368,6 +385,19 @@ class PTESSlave(SlaveState, Fmi2Slave):
 
     def do_step(self, current_time, step_size):
         try:
+            if self._ready and 0.0 < step_size < math.inf and (
+                    step_size > self._h_quiet or self._t_stop is not None):
+                why = step_refusal(current_time, step_size, self._dt, self._t_stop)
+                if why is not None:
+                    self.log(f"doStep(t = {current_time!r}, h = {step_size!r}) rejected: {why}", Fmi2Status.discard)
+                    return False
+                if not self._warned and step_size > self._h_quiet:
+                    msg = coarse_warning(self._pset, current_time, step_size)
+                    self._warned = msg is not None
+                    if msg is None:
+                        self._h_quiet = step_size
+                    else:                      # pythonfmu's doStep cannot say fmi2Warning: OK, category warning
+                        self.log(msg, Fmi2Status.ok, "logStatusWarning")
             if self._ready:
                 sim, C = self._sim, self._C
                 if self._width == 1:
@@ -389,12 +419,12 @@ class PTESSlave(SlaveState, Fmi2Slave):
             self._failed = f"{type(e).__name__}: {e}"
             self._update_ready()
             self.log(f"doStep(t = {current_time!r}, h = {step_size!r}) failed: {self._failed}\n"
-                     f"{traceback.format_exc()}", Fmi2Status.error)
+                     f"{traceback.format_exc()}", Fmi2Status.discard)
             return False
 
     def _report_guard(self):
         for msg in self._guard.poll(check_finite=False):
-            self.log(msg, Fmi2Status.warning)
+            self.log(msg, Fmi2Status.ok, "logStatusWarning")     # the step returns fmi2OK
         self._watch_seen = [self._item(o) for o in self._watch]
 
     def _reject(self, t, h, code) -> bool:
@@ -411,12 +441,12 @@ class PTESSlave(SlaveState, Fmi2Slave):
             why = f"communication step h = {h!r} must be a finite number > 0"
         elif code == _diverged_code():
             self.log(f"doStep(t = {t!r}, h = {h!r}) stopped: {self._port.explain(code, t)}",
-                     Fmi2Status.error)
+                     Fmi2Status.discard)
             return False
         elif code not in (None, 1):
             why = self._port.explain(code, t) + " (state left unchanged)"
         else:
             why = (f"the step starts at t = {t!r} but the FMU is at t = {self._sim.t!r} "
                    "(doStep must start at the last communication point)")
-        self.log(f"doStep(t = {t!r}, h = {h!r}) rejected: {why}", Fmi2Status.error)
+        self.log(f"doStep(t = {t!r}, h = {h!r}) rejected: {why}", Fmi2Status.discard)
         return False

@@ -7,6 +7,11 @@ nothing: a state that does not fit is refused and the instance left as it was.
 """
 from __future__ import annotations
 
+import math
+
+import numpy as np
+from blocks.engine.layout import I_KG, I_NEXT, N_IHEAD, T_CARRY_ON, T_DT, T_FRAC, T_NOW, T_ZERO
+
 from fmu_build.runtime.fmi_guard import FMUCallRefused, fmi_callback
 from fmu_build.runtime.state_codec import state_from_bytes, state_to_bytes
 
@@ -20,7 +25,7 @@ class SlaveState:
     def _get_fmu_state(self):
         state = {"model": self.MODEL, "bundle": self.BUNDLE, "t_start": self._t_start,
                  "params": self._param_values(), "u": list(self._u), "vals": list(self._vals),
-                 "phase": self._phase, "failed": self._failed,
+                 "phase": self._phase, "failed": self._failed, "t_stop": self._t_stop, "warned": self._warned,
                  "bad": list(self._bad) if self._bad else None}
         if self._sim is not None:
             F, I = self._sim.get_state()
@@ -55,7 +60,11 @@ class SlaveState:
         vals = list(state["vals"])
         if len(vals) != len(self._vals) or state["phase"] not in PHASES:
             raise ValueError("the state does not fit this FMU's variables")
-        t_start = float(state["t_start"])
+        t_start, t_stop = float(state["t_start"]), state["t_stop"]
+        if not math.isfinite(t_start) or not (t_stop is None or math.isfinite(t_stop) and t_stop >= t_start):
+            raise ValueError(f"the start time {t_start!r} or the stop time {t_stop!r} is not finite or out of range")
+        if not all(math.isfinite(float(x)) for x in state["u"]) and not state["bad"]:
+            raise ValueError("an input is not finite")
         if "F" in state:
             if self._sim is None or state["sim_params"] != self._sim_params or self._sim.t0 != t_start:
                 old = self._t_start
@@ -64,6 +73,7 @@ class SlaveState:
                     self._build(dict(state["sim_params"]))
                 finally:
                     self._t_start = old
+            self._check_times(state["F"], state["I"], t_start)
             self._sim.set_state((state["F"], state["I"]))
             self._port.history.set_state(state["hist"])
             if self._guard is not None:
@@ -72,12 +82,24 @@ class SlaveState:
             self._dirty = bool(state["dirty"])
         else:
             self._drop_sim()
-        self._t_start = t_start
+        self._t_start, self._t_stop, self._warned = t_start, t_stop, bool(state["warned"])
         self._vals = vals
         self._u = [float(x) for x in state["u"]]
         self._bad = tuple(state["bad"]) if state["bad"] else None
         self._failed = state["failed"]
         self._set_phase(state["phase"])
+
+    def _check_times(self, F, I, t_start):
+        """The simulator's times in a state (now, t0, dt, the grid index) finite and in range, its
+        delay rings those of the build: nothing out of range reaches the kernel."""
+        lay, built_I = self._sim.layout, self._sim.I
+        tf = F[lay.otf:lay.otf + T_CARRY_ON + 1]
+        if (F.shape != self._sim.F.shape or not np.all(np.isfinite(tf)) or tf[T_DT] != self._dt
+                or tf[T_ZERO] != t_start or tf[T_NOW] < tf[T_ZERO] or not 0 <= tf[T_FRAC] < tf[T_DT]):
+            raise ValueError("the simulator's times are not finite or out of range")
+        if (I.size < lay.orec + 1 or not 0 <= I[I_KG] <= I[I_NEXT] <= I[I_KG] + 1
+                or not np.array_equal(I[N_IHEAD:lay.orec], built_I[N_IHEAD:lay.orec])):
+            raise ValueError("the simulator's integer state does not fit this FMU")
 
     @staticmethod
     def _fmu_state_to_bytes(state) -> bytes:

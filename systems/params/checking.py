@@ -5,6 +5,8 @@ A class follows it by naming its checks as class attributes
     checks      check functions of its parameters, run in order;
     dt_checks   check functions of the step size: argument ``dt``, and ``dither`` (true when dt
                 must resolve a dither, false for a system without one)
+    comm_checks check functions of an FMU's communication step: argument ``h``; a failing one
+                is the FMU's warning (logged once, the step goes on), not a refusal
 
 and by calling ``check_values(self)`` in its ``__post_init__`` once types and shapes are
 coerced (``Checked`` does: ``_coerce``, ``check_values``, ``_derive``). A check function is
@@ -99,6 +101,18 @@ def check_values(p) -> None:
         fn(*check_args(p, fn, values))
 
 
+def comm_warning(p, h) -> str | None:
+    """The message of the first of the class's ``comm_checks`` that the communication step h
+    fails, or None."""
+    values = getattr(p, "_checked", None) or snapshot(p)
+    for fn in getattr(type(p), "comm_checks", ()):
+        try:
+            fn(*check_args(p, fn, values, h=float(h)))
+        except ValueError as e:
+            return str(e)
+    return None
+
+
 def check_step(p, dt, dither: bool = True) -> float:
     """Run the class's ``dt_checks`` for the step dt; returns dt as a float."""
     dt = float(dt)
@@ -115,6 +129,7 @@ class Checked(Rebuildable):
 
     checks: tuple = ()
     dt_checks: tuple = ()
+    comm_checks: tuple = ()
 
     def __post_init__(self):
         self._capture()

@@ -150,6 +150,7 @@ class MultivarKHV(PhaseStarts, Checked):
 
     checks = (mc.multivar_khv_checks,)
     dt_checks = (mc.multivar_khv_dt,)
+    comm_checks = (mc.multivar_comm,)   # an FMU's communication step (a warning)
 
     def _coerce(self):
         n, sets_n = self._dimension()
@@ -198,6 +199,7 @@ class MultivarExp(Checked):
 
     checks = (mc.multivar_exp_checks,)
     dt_checks = (mc.multivar_exp_dt,)
+    comm_checks = (mc.multivar_comm,)   # an FMU's communication step (a warning)
 
     def _dimension(self) -> tuple[int, str]:
         return controller_dimension(self)

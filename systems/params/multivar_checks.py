@@ -6,8 +6,8 @@ from blocks.oscillator import on_circle
 from blocks.saturating_integrator import vector_bounds
 
 from systems.params.derived import khv_T
-from systems.params.rules import (delay_rule, dt_rule, finite, finite_vector, matrix_hessian_start, noise_rule,
-                                  nonnegative, positive, positive_channels, positive_definite_gain, symmetric,
+from systems.params.rules import (comm_step_rule, delay_rule, dt_rule, finite, finite_vector, matrix_hessian_start,
+                                  noise_rule, nonnegative, positive, positive_channels, positive_definite_gain, symmetric,
                                   time_scales)
 
 
@@ -51,6 +51,11 @@ def multivar_khv_checks(theta0, z0, a, omega, Gamma0, Gamma0_given, H_hat0, H_ha
 def multivar_khv_dt(dt, dither, omega, multipliers, T, T_given, T_star, zeta0, xi0):
     dt_rule(dt, highest(multipliers) * omega if dither else 0.0)
     delay_rule(dt, "T", multivar_period(T, T_given, T_star, zeta0, xi0))
+
+
+def multivar_comm(h, omega, multipliers):
+    """The communication step of an FMU of a multivariable controller (its highest dither)."""
+    comm_step_rule(h, highest(multipliers) * omega)
 
 
 def multivar_exp_checks(theta0, z0, a, omega, Gamma0, Gamma0_given, H_hat0, H_hat0_given, c, K, w_r):

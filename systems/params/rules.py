@@ -13,6 +13,8 @@ Numerical requirements enforced here (stated once, used everywhere):
   with TIME_SCALE_RATIO = 0.1 (the paper's scalar example has 2 pi/omega = 0.0013 D,
   the literal multivariable reading 50 rad/s has 2 pi/50 = 0.034 T);
 * dt resolves the dither: dt <= (2 pi/omega_max) / MIN_STEPS_PER_DITHER_PERIOD;
+* an FMU's communication step h samples the dither: h <= (2 pi/omega_max) /
+  COMM_STEPS_PER_DITHER_PERIOD, else the FMU warns once (the step goes on);
 * every transport delay (D, T, 2T, 4T) is >= dt;
 * a matrix start (Gamma0, H_hat0) or Hessian with condition number above MAX_CONDITION is
   singular.
@@ -29,6 +31,8 @@ from systems.params.derived import condition_number, delta_phase_value, khv_boun
 
 #: minimum RK4 steps per dither period 2 pi / omega (dt check); see docs/algorithms.md, "Validation"
 MIN_STEPS_PER_DITHER_PERIOD = 20
+#: communication steps per dither period below which an FMU warns (comm_step_rule)
+COMM_STEPS_PER_DITHER_PERIOD = 10
 #: 2 pi / omega <= TIME_SCALE_RATIO * (D if D > 0 else T)
 TIME_SCALE_RATIO = 0.1
 #: a matrix start (Gamma0, H_hat0) with condition number above this is singular
@@ -139,6 +143,17 @@ def dt_rule(dt, omega_max):
             fail("dt = {!r} is too coarse to resolve the dither: it must be <= (2 pi/omega)/{} = {:.4g} s "
                  "(omega = {:g} rad/s, at least {} steps per dither period)", dt, MIN_STEPS_PER_DITHER_PERIOD,
                  limit, omega_max, MIN_STEPS_PER_DITHER_PERIOD)
+
+
+def comm_step_rule(h, omega_max):
+    """An FMU's communication step h samples the dither: h <= (2 pi/omega_max)/COMM_STEPS_PER_DITHER_PERIOD
+    (a class's ``comm_checks``; a failure is the FMU's warning, not a refusal)."""
+    if omega_max > 0:
+        limit = 2 * math.pi / omega_max / COMM_STEPS_PER_DITHER_PERIOD
+        if h > limit * (1 + 1e-12):
+            fail("communication step h = {!r} s is longer than the dither tolerates: at most (2 pi/omega)/{} = "
+                 "{:.4g} s (omega = {:g} rad/s); the inputs are sampled too coarsely for the results to mean "
+                 "anything", h, COMM_STEPS_PER_DITHER_PERIOD, limit, omega_max)
 
 
 def step_checks(dt):

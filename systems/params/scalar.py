@@ -121,6 +121,7 @@ class ScalarKHV(PhaseStarts, Checked):
 
     checks = (sc.scalar_khv_checks,)
     dt_checks = (sc.scalar_khv_dt,)     # dither=False: the averaged system, which has no dither
+    comm_checks = (sc.dither_comm,)     # an FMU's communication step (a warning)
 
     def _coerce(self):
         coerce_numbers(self, ("T_star", "D", "a", "omega", "theta0", "z0", "start_delay", "theta_min",
@@ -154,6 +155,7 @@ class ScalarExp(Checked):
 
     checks = (sc.scalar_exp_checks,)
     dt_checks = (sc.scalar_exp_dt,)
+    comm_checks = (sc.dither_comm,)     # an FMU's communication step (a warning)
 
     def _coerce(self):
         coerce_numbers(self, ("D", "a", "omega", "theta0", "z0", "c", "K", "w_r"), ("Gamma0", "H_hat0"))
@@ -193,6 +195,7 @@ class AltKHV(Checked):
 
     checks = (sc.alt_khv_checks,)
     dt_checks = (sc.alt_khv_dt,)
+    comm_checks = (sc.dither_comm,)     # an FMU's communication step (a warning)
 
     def _coerce(self):
         coerce_numbers(self, ("D", "a", "omega", "theta0"), ("T_star", "Gamma0", "H_hat0", "T"), ("zeta0", "xi0"))

@@ -13,8 +13,8 @@ from blocks.oscillator import on_circle
 from blocks.saturating_integrator import scalar_bounds
 
 from systems.params.derived import alt_factor_value, delta_phase_value, khv_T
-from systems.params.rules import (amplitude, delay_rule, dt_rule, finite, given_period, noise_rule, nonnegative,
-                                  positive, scalar_hessian_start, start_delay_rule, t_star_rule, time_scales)
+from systems.params.rules import (amplitude, comm_step_rule, delay_rule, dt_rule, finite, given_period, noise_rule,
+                                  nonnegative, positive, scalar_hessian_start, start_delay_rule, t_star_rule, time_scales)
 
 #: Gamma on [-2T, 0] when neither Gamma0 nor H_hat0 is given (the paper's example)
 GAMMA0_DEFAULT = -0.9
@@ -60,6 +60,11 @@ def scalar_khv_dt(dt, dither, omega, D, T, T_given, T_star, zeta0, xi0):
     delay_rule(dt, "D", D)
     delay_rule(dt, "T", period)
     delay_rule(dt, "2T", 2 * period)
+
+
+def dither_comm(h, omega):
+    """The communication step of an FMU of a scalar controller (its dither omega)."""
+    comm_step_rule(h, omega)
 
 
 def scalar_exp_checks(D, a, omega, theta0, z0, Gamma0, Gamma0_given, H_hat0, H_hat0_given, c, K, w_r):

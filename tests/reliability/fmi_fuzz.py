@@ -11,7 +11,8 @@ terminate, free, and a second instance living next to it; the teardown frees wha
 
 A reference model of the FMI 2.0 co-simulation state machine and of the FMU's
 documented behaviour predicts the allowed statuses:
-  * a legal call with valid arguments must return fmi2OK (doStep too);
+  * a legal call with valid arguments must return fmi2OK (doStep too, or fmi2Warning for a
+    step longer than the dither tolerates);
   * exitInitializationMode must fail exactly when the parameters are invalid (ground
     truth: the same ``fmu_build.runtime.models`` spec builder the FMU runs);
   * a bad input, a bad step size or a wrong start time: doStep fmi2Discard/fmi2Error,
@@ -43,7 +44,7 @@ from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, initialize, rule, run_state_machine_as_test
 
 from fmi_fuzz_state import StateRules
-from fmi_harness import DISCARD, ERROR, FATAL, OK, STATUS, FMULib
+from fmi_harness import DISCARD, ERROR, FATAL, OK, STATUS, WARNING, FMULib
 
 NAN, INF = float("nan"), float("inf")
 
@@ -350,11 +351,12 @@ class FMIMachine(StateRules, RuleBasedStateMachine):
         legal = self.phase == "step"
         good = (start in ("now", "rounding") and 0 < h < INF
                 and all(math.isfinite(u) for u in self.inputs.values()))
+        # a good step longer than the dither tolerates: fmi2Warning, the first time (the step goes on)
         st_ = self._call("fmi2DoStep", lambda: self.inst.do_step(t, h),
-                         allowed=(OK,) if good else (DISCARD, ERROR), legal=legal)
+                         allowed=(OK, WARNING) if good else (DISCARD, ERROR), legal=legal)
         if st_ is None or not legal or not self.defined:
             return
-        if st_ == OK:
+        if st_ in (OK, WARNING):
             self.t = t + h
             out = self._outputs()
             assert all(math.isfinite(v) for v in out), f"non-finite outputs {out} after a good step"

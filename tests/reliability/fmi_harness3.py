@@ -150,11 +150,12 @@ class Instance3(Instance):
         return int(self.lib.fn[fname](self.component, *args))
 
     def setup(self, start=0.0, stop=None, tolerance=None):
-        self.start = float(start)
+        self.start, self.stop = float(start), stop
         return OK
 
     def enter_init(self):
-        return self._c("fmi3EnterInitializationMode", False, 0.0, self.start, False, 0.0)
+        stop = getattr(self, "stop", None)
+        return self._c("fmi3EnterInitializationMode", False, 0.0, self.start, stop is not None, float(stop or 0.0))
 
     def exit_init(self):
         return self._c("fmi3ExitInitializationMode")

@@ -75,9 +75,10 @@ fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean tol_defined, fmi2
                                fmi2Boolean stop_defined, fmi2Real stop)
 {
     INSTANCE(comp);
-    (void)tol_defined; (void)tol; (void)stop_defined; (void)stop;
-    if (ptes_expect(c, "fmi2SetupExperiment", PTES_INSTANTIATED)) return fmi2Error;
-    return (fmi2Status)ptes_set_start_time(c, start, "fmi2SetupExperiment");
+    (void)tol_defined; (void)tol;
+    if (ptes_expect(c, "fmi2SetupExperiment", PTES_INSTANTIATED) || ptes_set_start_time(c, start, "fmi2SetupExperiment"))
+        return fmi2Error;
+    return (fmi2Status)ptes_set_stop_time(c, stop_defined, stop, "fmi2SetupExperiment");
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component comp)

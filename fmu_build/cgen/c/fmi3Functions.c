@@ -138,8 +138,9 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance inst, fmi3Boolean tol_define
 {
     const char *call = "fmi3EnterInitializationMode";
     INSTANCE(inst);
-    (void)tol_defined; (void)tol; (void)stop_defined; (void)stop;
-    if (ptes_expect(c, call, PTES_INSTANTIATED) || ptes_set_start_time(c, start, call)) return fmi3Error;
+    (void)tol_defined; (void)tol;
+    if (ptes_expect(c, call, PTES_INSTANTIATED) || ptes_set_start_time(c, start, call)
+        || ptes_set_stop_time(c, stop_defined, stop, call)) return fmi3Error;
     return (fmi3Status)ptes_enter_init(c, call);
 }
 

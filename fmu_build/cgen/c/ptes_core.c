@@ -143,6 +143,17 @@ PtesStatus ptes_set_start_time(PtesInstance *c, double start, const char *call)
     return PTES_OK;
 }
 
+PtesStatus ptes_set_stop_time(PtesInstance *c, int defined, double stop, const char *call)
+{
+    char r1[40], r2[40];
+    if (defined && !(isfinite(stop) && stop >= c->s.t_start))
+        REFUSE("%s: stop time %s must be finite and >= the start time %s", call, ptes_repr(stop, r1),
+               ptes_repr(c->s.t_start, r2));
+    c->s.stop_defined = defined != 0;
+    c->s.t_stop = defined ? stop : 0.0;
+    return PTES_OK;
+}
+
 PtesStatus ptes_enter_init(PtesInstance *c, const char *call)
 {
     if (ptes_expect(c, call, PTES_INSTANTIATED)) return PTES_ERROR;
@@ -280,49 +291,90 @@ static const char *input_name(char *name, size_t len)
     return name;
 }
 
-/* a step the model cannot take (a sample or its polynomial not finite) is discarded, with
- * nothing changed; a call out of sequence or an illegal t or h is an error */
-PtesStatus ptes_do_step(PtesInstance *c, double t, double h, double *reached)
+/* a step past the stop time, or one of more than PTES_MAX_STEPS internal steps (refused before
+ * the kernel runs: it would not return) */
+static int step_bounds(const PtesInstance *c, double t, double h, char *why, size_t len)
 {
-    char why[1024], r1[40], r2[40], lst[512], name[64];
-    PtesStatus st = PTES_ERROR;
-    int r = -1;
-    if (c->s.phase == PTES_STEPPING && c->s.have_sim) {
-        memcpy(c->C + PTES_C_U, c->u, sizeof c->u);
-        r = ptes_cosim_step(c->F, c->I, c->REC, c->C, t, h);
-        *reached = c->F[PTES_F_NOW];
-        if (r == 0) { c->s.dirty = PTES_FEEDTHROUGH; return PTES_OK; }
-        if (r == 5) {      /* DIVERGED: the kernel stopped at a state that is not finite */
-            double v;
-            char r3[40], r4[40];
-            const char *what = ptes_nonfinite_state(c->F, &v);
-            c->s.dirty = PTES_FEEDTHROUGH;
-            ptes_log(c, PTES_ERROR, "doStep(t = %s, h = %s) stopped: diverged at t = %s s: %s = %s; the step "
-                     "stopped there (the outputs are those of that time)", ptes_repr(t, r1), ptes_repr(h, r2),
-                     ptes_repr(c->F[PTES_F_NOW], r3), what, ptes_repr(v, r4));
-            return PTES_DISCARD;
-        }
-    } else {
-        *reached = c->s.have_sim ? c->F[PTES_F_NOW] : c->s.t_start;
+    char r1[40], r2[40], r3[40];
+    double dt = c->F[PTES_F_NOW + 2], end = t + h;
+    if (c->s.stop_defined && end > c->s.t_stop + 1e-3 * dt + 1e-12 * fabs(c->s.t_stop)) {
+        snprintf(why, len, "the step ends at t + h = %s, past the stop time %s (the FMI standard: an error)",
+                 ptes_repr(end, r1), ptes_repr(c->s.t_stop, r2));
+        return 1;
     }
+    if (h / dt > PTES_MAX_STEPS) {
+        snprintf(why, len, "communication step h = %s needs %s internal steps of dt = %s s; this FMU takes at "
+                 "most 100000000 per doStep (split the step)", ptes_repr(h, r1), ptes_repr(h / dt, r2),
+                 ptes_repr(dt, r3));
+        return 1;
+    }
+    return 0;
+}
+
+/* the first communication step longer than the model's comm_checks allow: a warning, once */
+static PtesStatus coarse_step(PtesInstance *c, double t, double h)
+{
+    char msg[1024], r1[40], r2[40];
+    if (c->s.warned || !ptes_model_comm_check(c->simP, c->V, h, msg, sizeof msg)) return PTES_OK;
+    c->s.warned = 1;
+    ptes_log(c, PTES_WARNING, "doStep(t = %s, h = %s): %s; the step goes on (this warning is given once)",
+             ptes_repr(t, r1), ptes_repr(h, r2), msg);
+    return PTES_WARNING;
+}
+
+/* a step the model cannot take (a sample or its polynomial not finite) is discarded, with
+ * nothing changed, and so is a step that diverged (stopped there); a call out of sequence or an
+ * illegal t or h is an error */
+/* why a step that did not run (r: the kernel's code, -1: not called) was rejected; its status */
+static PtesStatus rejected(PtesInstance *c, double t, double h, int r, char *why, size_t len)
+{
+    char r1[40], r2[40], lst[512], name[64];
     if (c->s.phase != PTES_STEPPING)
-        snprintf(why, sizeof why, "doStep %s %s%s", c->s.phase == PTES_TERMINATED ? "after" : "before",
+        snprintf(why, len, "doStep %s %s%s", c->s.phase == PTES_TERMINATED ? "after" : "before",
                  c->api->prefix, c->s.phase == PTES_TERMINATED ? "Terminate" : "ExitInitializationMode");
     else if (!(0.0 < h && h < INFINITY))
-        snprintf(why, sizeof why, "communication step h = %s must be a finite number > 0", ptes_repr(h, r1));
+        snprintf(why, len, "communication step h = %s must be a finite number > 0", ptes_repr(h, r1));
     else if (r == 2 || r == 4) {
-        st = PTES_DISCARD;
         ptes_list(c->C + PTES_C_U, PTES_NIN, 0, lst, sizeof lst);
-        if (r == 2) snprintf(why, sizeof why, "input sample %s(%s) = %s must be finite (state left unchanged)",
+        if (r == 2) snprintf(why, len, "input sample %s(%s) = %s must be finite (state left unchanged)",
                              input_name(name, sizeof name), ptes_repr(t, r1), lst);
-        else snprintf(why, sizeof why, "input '%s': the step polynomial from the samples %s is not finite (state "
+        else snprintf(why, len, "input '%s': the step polynomial from the samples %s is not finite (state "
                       "left unchanged)", input_name(name, sizeof name), lst);
+        return PTES_DISCARD;
     } else if (r == 3)
-        snprintf(why, sizeof why, "sample time %s is before the newest sample at %s (state left unchanged)",
+        snprintf(why, len, "sample time %s is before the newest sample at %s (state left unchanged)",
                  ptes_repr(t, r1), ptes_repr(c->C[PTES_C_U + PTES_NIN], r2));
-    else
-        snprintf(why, sizeof why, "the step starts at t = %s but the FMU is at t = %s (doStep must start at the "
+    else if (!step_bounds(c, t, h, why, len))      /* r == 1: the kernel's BAD_TIME */
+        snprintf(why, len, "the step starts at t = %s but the FMU is at t = %s (doStep must start at the "
                  "last communication point)", ptes_repr(t, r1), ptes_repr(c->F[PTES_F_NOW], r2));
+    return PTES_ERROR;
+}
+
+PtesStatus ptes_do_step(PtesInstance *c, double t, double h, double *reached)
+{
+    char why[1024], r1[40], r2[40];
+    PtesStatus st;
+    int r = -1;
+    if (c->s.phase == PTES_STEPPING && c->s.have_sim && 0.0 < h && h < INFINITY) {
+        if (step_bounds(c, t, h, why, sizeof why)) r = 1;      /* refused before the kernel runs */
+        else {
+            memcpy(c->C + PTES_C_U, c->u, sizeof c->u);
+            r = ptes_cosim_step(c->F, c->I, c->REC, c->C, t, h);
+        }
+    }
+    *reached = c->s.have_sim ? c->F[PTES_F_NOW] : c->s.t_start;
+    if (r == 0) { c->s.dirty = PTES_FEEDTHROUGH; return coarse_step(c, t, h); }
+    if (r == 5) {          /* DIVERGED: the kernel stopped at a state that is not finite */
+        double v;
+        char r3[40], r4[40];
+        const char *what = ptes_nonfinite_state(c->F, &v);
+        c->s.dirty = PTES_FEEDTHROUGH;
+        ptes_log(c, PTES_DISCARD, "doStep(t = %s, h = %s) stopped: diverged at t = %s s: %s = %s; the step "
+                 "stopped there (the outputs are those of that time)", ptes_repr(t, r1), ptes_repr(h, r2),
+                 ptes_repr(c->F[PTES_F_NOW], r3), what, ptes_repr(v, r4));
+        return PTES_DISCARD;
+    }
+    st = rejected(c, t, h, r, why, sizeof why);
     ptes_log(c, st, "doStep(t = %s, h = %s) rejected: %s", ptes_repr(t, r1), ptes_repr(h, r2), why);
     return st;
 }

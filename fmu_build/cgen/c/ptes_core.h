@@ -5,8 +5,11 @@
  * An instance lives in one of four phases (instantiated, initialization, stepping, terminated).
  * Every function here answers with a PtesStatus whose numbers are those of fmi2Status and
  * fmi3Status, and logs through the glue's logger with that same status: PTES_ERROR for a call
- * the standard forbids or an illegal argument, PTES_DISCARD (nothing changed, the computation
- * may go on) for a value or a step the model cannot take. Needs only libc and libm.
+ * the standard forbids or an illegal argument (a step past the stop time or longer than
+ * PTES_MAX_STEPS internal steps included), PTES_DISCARD (nothing changed, or a diverged step
+ * stopped where it diverged; the computation may go on) for a value or a step the model cannot
+ * take, PTES_WARNING (once) for a communication step longer than the model's comm_checks allow.
+ * Needs only libc and libm.
  */
 #ifndef PTES_CORE_H
 #define PTES_CORE_H
@@ -25,6 +28,7 @@ typedef enum { PTES_OK, PTES_WARNING, PTES_DISCARD, PTES_ERROR, PTES_FATAL } Pte
 enum { PTES_INSTANTIATED, PTES_INITIALIZATION, PTES_STEPPING, PTES_TERMINATED };
 
 #define PTES_STR_LEN 64                 /* a settable String parameter keeps up to 63 bytes */
+#define PTES_MAX_STEPS 1e8              /* internal steps (of dt) one doStep may take: a longer step is an error */
 #define PTES_NCHOICE_ALLOC (PTES_NCHOICE > 0 ? PTES_NCHOICE : 1)
 
 /* What the messages say about the FMI version of the glue. */
@@ -38,7 +42,8 @@ typedef struct {
 /* Everything an FMU state saves besides the arrays (fixed size: serialized as bytes). */
 typedef struct {
     int64_t phase, have_sim, dirty, nF;
-    double t_start, sim_t0;
+    double t_start, sim_t0, t_stop;
+    int64_t stop_defined, warned;       /* a stop time was set; the coarse-step warning was given */
     int32_t sim_choice[PTES_NCHOICE_ALLOC];      /* the choice index of each settable String */
     char str[PTES_NCHOICE_ALLOC][PTES_STR_LEN];  /* their values as set */
     char sim_str[PTES_NCHOICE_ALLOC][PTES_STR_LEN];
@@ -65,6 +70,7 @@ void ptes_release(PtesInstance *c);
 void ptes_reset(PtesInstance *c);
 PtesStatus ptes_expect(PtesInstance *c, const char *call, int phase);
 PtesStatus ptes_set_start_time(PtesInstance *c, double start, const char *call);
+PtesStatus ptes_set_stop_time(PtesInstance *c, int defined, double stop, const char *call);
 PtesStatus ptes_enter_init(PtesInstance *c, const char *call);
 PtesStatus ptes_exit_init(PtesInstance *c, const char *call);
 PtesStatus ptes_terminate(PtesInstance *c, const char *call);
