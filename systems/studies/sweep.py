@@ -30,7 +30,7 @@ from blocks.engine.backends import resolve as resolve_backend
 
 from systems.studies import sweep_status
 from systems.studies.cli_tools import check_input_path
-from systems.studies.sweep_run import METRICS, Job, execute
+from systems.studies.sweep_run import METRICS, Job, connect_dask, execute
 from systems.studies.sweep_spec import PHASES, Plan, make_plan
 
 def sweepable(sc) -> bool:
@@ -205,16 +205,10 @@ def sweep(scenario: str, vary, set=(), samples: int | None = None, seed: int | N
     stream = out is not None and str(out) != "-"
     done = _read_done(Path(out), header, plan) if resume and Path(out).exists() else {}
     rows = dict(done)
-    fh = writer = None
-    if stream:
-        _write_table(out, header, [done[k] for k in sorted(done)])   # the kept rows, atomically
-        fh = open(out, "a", newline="")
-        writer = csv.writer(fh, lineterminator="\n")
     jobs = [Job(k, sc.name, plan.overrides(pt), t_end, dt, record_every, float(band), backend)
             for k, pt in enumerate(plan.points) if k not in done]
     total = len(plan.points)
-    if progress is not None:
-        progress(len(done), total)
+    fh = writer = None
 
     def on_row(row):
         k = row["run"]
@@ -228,11 +222,20 @@ def sweep(scenario: str, vary, set=(), samples: int | None = None, seed: int | N
         if progress is not None:
             progress(len(rows), total)
 
+    client, own = connect_dask(dask) if dask is not None else (None, False)   # refused: nothing written
     try:
-        execute(jobs, on_row, int(workers), dask)
+        if stream:
+            _write_table(out, header, [done[k] for k in sorted(done)])   # the kept rows, atomically
+            fh = open(out, "a", newline="")
+            writer = csv.writer(fh, lineterminator="\n")
+        if progress is not None:
+            progress(len(done), total)
+        execute(jobs, on_row, int(workers), client)
     finally:
         if fh is not None:
             fh.close()
+        if own:
+            client.close()
     order = sorted(rows)
     cols = {}
     for j, name in enumerate(header[1:], start=1):

@@ -1,7 +1,7 @@
 """One run of a sweep, its metrics, and the executors (in-process, local processes, Dask).
 
     row = run_point(Job(0, "scalar", {"a": 0.3}, 100.0, 1e-4, 0.01, 1e-2, "numba"))
-    execute(jobs, workers=2, dask=None, on_row=print)   # rows as runs finish
+    execute(jobs, workers=2, dask=None, on_row=print)   # rows as runs finish (dask: connect_dask)
 
 A run records theta_hat and Gamma only, every record_every, computes the row
 (``metrics``) and drops the records. ``metrics`` applied to the Result of
@@ -158,12 +158,29 @@ def shapes(jobs) -> list:
     return out
 
 
+def connect_dask(dask):
+    """(client, own) for ``--dask``: ``dask`` itself when it is a distributed.Client (own False),
+    else a Client connected to the address (own True: the caller closes it). ValueError, before
+    any work, when dask.distributed is not installed or the scheduler cannot be reached."""
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ValueError(f"--dask {dask}: needs dask.distributed, which is not installed "
+                         "(pip install 'khv-ptes[dask]')") from None
+    if isinstance(dask, Client):
+        return dask, False
+    try:
+        return Client(dask, timeout="20s"), True
+    except OSError as exc:
+        raise ValueError(f"--dask {dask}: cannot reach the scheduler ({exc})") from None
+
+
 def execute(jobs, on_row, workers: int = 1, dask=None) -> None:
     """Run ``jobs``, calling ``on_row(row)`` in this process as each finishes.
 
-    workers = 1 and no dask: in this process. dask: an address (tcp://host:port) or a
-    distributed.Client; the scheduler reruns the tasks of a lost worker, and a task lost
-    for good gives a row with status 'lost' (``--resume`` runs it again)."""
+    workers = 1 and no dask: in this process. dask: a distributed.Client (``connect_dask``);
+    the scheduler reruns the tasks of a lost worker, and a task lost for good gives a row
+    with status 'lost' (``--resume`` runs it again)."""
     jobs = list(jobs)
     if not jobs:
         return
@@ -193,28 +210,14 @@ def execute(jobs, on_row, workers: int = 1, dask=None) -> None:
     pool.shutdown(wait=True)
 
 
-def _execute_dask(jobs, on_row, dask) -> None:
-    try:
-        from distributed import Client, as_completed as dask_completed
-    except ImportError:
-        raise ValueError("--dask needs dask.distributed: pip install 'khv-ptes[dask]'") from None
-    own = not isinstance(dask, Client)
-    if own:
+def _execute_dask(jobs, on_row, client) -> None:
+    from distributed import as_completed as dask_completed
+
+    client.run(warm, shapes(jobs))            # every worker: load or compile the kernels
+    futures = {client.submit(run_point, job, pure=False): job for job in jobs}
+    for fut in dask_completed(futures):
         try:
-            client = Client(dask, timeout="20s")
-        except OSError as exc:
-            raise ValueError(f"--dask {dask}: cannot reach the scheduler ({exc})") from None
-    else:
-        client = dask
-    try:
-        client.run(warm, shapes(jobs))            # every worker: load or compile the kernels
-        futures = {client.submit(run_point, job, pure=False): job for job in jobs}
-        for fut in dask_completed(futures):
-            try:
-                row = fut.result()
-            except Exception as exc:             # KilledWorker after the scheduler's retries
-                row = failed_row(futures[fut].index, *sweep_status.of_error(exc, lost=True))
-            on_row(row)
-    finally:
-        if own:
-            client.close()
+            row = fut.result()
+        except Exception as exc:             # KilledWorker after the scheduler's retries
+            row = failed_row(futures[fut].index, *sweep_status.of_error(exc, lost=True))
+        on_row(row)
