@@ -158,7 +158,9 @@ def load_kernel(source: str, funcs: dict, compiled: bool = True) -> types.Module
         jit = numba.njit(inline="always", **opts)   # block and stage functions: inlined
         jit_helper = numba.njit(**opts)
         jit_cached = numba.njit(cache=cacheable, **opts)
-        path = _write_source(key, source) if cacheable else None
+        path, new = _write_source(key, source) if cacheable else (None, True)
+        if new or not _numba_cached(path):
+            _compile_notice(path)
     else:
         jit = jit_cached = jit_helper = _identity
         path = None
@@ -183,14 +185,32 @@ def load_kernel(source: str, funcs: dict, compiled: bool = True) -> types.Module
     return module
 
 
-def _write_source(key: str, source: str) -> Path:
-    """The kernel's file: written once per key (a rewrite would make numba recompile it)."""
+def _numba_cached(path: Path) -> bool:
+    """Whether numba's disk cache has indexed an existing kernel file (in its own folder under
+    $NUMBA_CACHE_DIR: assumed so)."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return True
+    return any((path.parent / "__pycache__").glob(f"{path.stem}.*.nbi"))
+
+
+def _compile_notice(path: Path | None) -> None:
+    """One line on stderr before numba's long first compile, terminal or not (a log or CI)."""
+    where = f"then cached in {path.parent}" if path is not None else "not cacheable: every process"
+    sys.stderr.write(f"ptes: numba is compiling a kernel for this diagram (10-60 s once per diagram "
+                     f"shape, {where}; the C backend, with a C compiler, takes about a second)\n")
+    sys.stderr.flush()
+
+
+def _write_source(key: str, source: str) -> tuple[Path, bool]:
+    """The kernel's file, and whether it is new: written once per key (a rewrite would make
+    numba recompile it)."""
     folder = cache_dir()
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"ptes_kernel_{key}.py"
-    if not path.exists():
-        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
-        with os.fdopen(fd, "w") as fh:
-            fh.write(source)
-        os.replace(tmp, path)
-    return path
+    if path.exists():
+        return path, False
+    fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
+    with os.fdopen(fd, "w") as fh:
+        fh.write(source)
+    os.replace(tmp, path)
+    return path, True
