@@ -13,7 +13,7 @@ import pytest
 
 from blocks.engine.divergence import DivergenceError
 from ptes import cli
-from systems.plants.dynamics import hammerstein, lag
+from systems.plants.dynamics import hammerstein, lag, wiener
 from systems.plants.maps import map_plant
 from systems.plants.nonquadratic import quartic_map
 from systems.plants.custom import delayed_plant
@@ -82,6 +82,15 @@ def test_behind_a_lag_the_probe_returns_the_analytic_gains_and_the_maps_derivati
     assert r.drift < 1e-3
 
 
+def test_behind_a_wiener_lag_the_second_harmonic_sees_the_first_gain_squared():
+    omega = 31.4
+    r = probe_diagram(wiener(lag(TAU), 0.0, Y_STAR, THETA_STAR, H_STAR, theta_history=-1.0), -1.0, 0.1, omega)
+    G1 = 1 / (1j * omega * TAU + 1)
+    assert abs(r.G1_gain * cmath.exp(1j * r.G1_phase) - G1) < 1e-6 * abs(G1)
+    assert abs(r.G2_gain * cmath.exp(1j * r.G2_phase) - G1 * G1) < 1e-6 * abs(G1) ** 2
+    assert r.hessian == pytest.approx(H_STAR, rel=1e-6)
+
+
 def test_a_short_settle_shows_as_drift():
     r = probe_diagram(lagged(-1.0), -1.0, 0.1, 100.0, settle=2, periods=4)
     assert r.drift > 1e-3
@@ -126,7 +135,7 @@ import control
 
 from blocks import Diagram
 from systems.params.declare import param
-from systems.plants.dynamics import hammerstein, lag
+from systems.plants.dynamics import hammerstein, lag, wiener
 
 
 @dataclass
