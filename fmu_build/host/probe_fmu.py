@@ -34,6 +34,24 @@ def _bound(v, attr):
         return None
 
 
+def _value(v, value):
+    """A --set value as the parameter's type takes it (one value; a CoSimError naming it otherwise)."""
+    kind = "number" if v.type in REAL else "word" if v.type == "String" else "integer"
+    try:
+        if v.type in REAL:
+            return float(value)
+        if v.type == "String":
+            if not isinstance(value, str):
+                raise TypeError
+            return value
+        if isinstance(value, str) or float(value) != int(value):
+            raise ValueError
+        return bool(value) if v.type == "Boolean" else int(value)
+    except (TypeError, ValueError):
+        raise CoSimError(f"--set {v.name}={value!r}: plant.{v.name} is a {v.type} parameter and takes one "
+                         f"{kind}") from None
+
+
 def probe_fmu(path, theta0, a, omega, *, input_name: str = "theta", output_name: str = "y",
               parameters: dict | None = None, offset=None, settle: int = SETTLE_PERIODS,
               periods: int = MEASURE_PERIODS, delay=0.0, step=None):
@@ -55,10 +73,12 @@ def probe_fmu(path, theta0, a, omega, *, input_name: str = "theta", output_name:
     if others:
         raise CoSimError(f"plant ({fmu.path.name}) has other inputs ({', '.join(others)}) besides "
                          f"{input_name!r}: the probe drives one input only")
-    for name in parameters or {}:
+    values = {}
+    for name, value in (parameters or {}).items():
         v = fmu.variable(name, "parameter")
-        if v.causality not in ("parameter", "input") or v.variability == "constant":
+        if v.causality != "parameter" or v.variability == "constant":
             raise CoSimError(f"plant.{name} is a {v.causality} ({v.variability}), not a settable parameter")
+        values[name] = _value(v, value)
     s = check_probe(theta0, a, omega, offset, settle, periods, delay, (_bound(vin, "min"), _bound(vin, "max")),
                     input_name)
     if step is None:
@@ -70,7 +90,7 @@ def probe_fmu(path, theta0, a, omega, *, input_name: str = "theta", output_name:
     steps = int(round(s["delay"] / h)) + (s["settle"] + s["periods"]) * n
 
     def measure(center):
-        return harmonics(center, *_run(fmu, vin, vout, parameters or {}, center, s, h, steps), s["omega"], n,
+        return harmonics(center, *_run(fmu, vin, vout, values, center, s, h, steps), s["omega"], n,
                          s["periods"])
     return probe(measure, s)
 
@@ -89,8 +109,8 @@ def _run(fmu, vin, vout, parameters, center, s, h, steps) -> tuple:
         fmu.instantiate()
         fmu.start(0.0)
         for name, value in parameters.items():
-            setter, conv = fmu.setter(name)
-            fmu.call(f"setting plant.{name} = {value!r}", setter, [fmu.vars[name].valueReference], [conv(value)])
+            setter, _ = fmu.setter(name)
+            fmu.call(f"setting plant.{name} = {value!r}", setter, [fmu.vars[name].valueReference], [value])
         fmu.exit_initialization()
         for k in range(steps):
             t = k * h

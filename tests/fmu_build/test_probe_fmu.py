@@ -104,9 +104,13 @@ def test_a_diverging_plant_fmu_is_a_divergence(fmus):
      "lambda_cmd max = 4.0"),
     (["--plant", "{bounded}", "--input", "lambda_cmd", "--output", "P", "--set", "input_mod=hold"], 2,
      "no variable 'input_mod' (did you mean 'input_mode'?)"),
+    (["--plant", "{bounded}", "--input", "lambda_cmd", "--output", "P", "--set", "input_mode=2"], 2,
+     "plant.input_mode is a String parameter and takes one word"),
+    (["--plant", "{bounded}", "--input", "lambda_cmd", "--output", "P", "--set", "dt=1,2"], 2,
+     "plant.dt is a Real parameter and takes one number"),
     (["--plant", "{bounded}", "--input", "lambda_cmd", "--output", "P", "--params", "x.py:C"], 2,
      "--params goes with a .py plant"),
-    (["--plant", "{missing}"], 2, "--plant"),
+    (["--plant", "{missing}"], 2, "Missing.fmu: no such file"),
     (["--plant", "{unstable}", "--step", "1e-3"], 3, "diverged at t ="),
 ])
 def test_ptes_probe_fmu_bad_inputs(fmus, tmp_path, capsys, args, code, text):
