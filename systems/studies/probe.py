@@ -136,8 +136,8 @@ def sampling(omega: float, step: float) -> tuple:
 
 
 def harmonics(center: float, t, y, omega: float, n: int, periods: int) -> Harmonics:
-    """The mean and harmonics of the last ``periods`` n samples of y (at times t), with the
-    halves' drift; a sample that is not finite raises DivergenceError."""
+    """The mean and harmonics of the last ``periods`` n samples of y (at times t, uniform, n per
+    dither period), and their drift between the window's halves."""
     t, y = np.asarray(t, float)[-periods * n:], np.asarray(y, float)[-periods * n:]
     if t.size != periods * n:
         raise RuntimeError(f"probe: {t.size} samples recorded, expected {periods * n}")
@@ -164,7 +164,7 @@ def estimate(runs: list, s: dict) -> ProbeResult:
     slopes = [gradient - hessian * delta, gradient, gradient + hessian * delta]
     scale = max(abs(r.mean) for r in runs) + abs(hessian) * delta * delta
     norm = sum(g * g for g in slopes)
-    if not math.sqrt(norm) > 1e-9 * scale / (a * delta):
+    if not math.sqrt(norm) * a > 1e-9 * scale:             # the first harmonic above rounding
         raise ValueError(f"probe: the map is flat at theta0 = {s['theta0']!r} (gradient {gradient!r}, Hessian "
                          f"{hessian!r}): G(j omega) cannot be measured; move theta0 or enlarge a and offset")
     if not abs(hessian) * a * a > 1e-9 * scale:
