@@ -23,6 +23,7 @@ from blocks.suggest import unknown_name
 from systems.studies.cli_tools import (check_output_path, parse_assignments, progress_bar, settle_status,
                                        write_diverged, write_outputs)
 from systems.studies.scenarios import SCENARIOS, get, simulate
+from systems.studies.settling import check_run
 
 
 BACKEND_HELP = ("kernel: c (generated C, compiled in about a second; the default where a C compiler "
@@ -56,8 +57,8 @@ def chosen_scenario(args):
             raise ValueError("give a SCENARIO (one of: " + ", ".join(SCENARIOS) + "), or --diagram "
                              "FILE.py:FUNC for a diagram of your own")
         return get(args.scenario)
-    from systems.studies.own_scenarios import own_scenario
-    return own_scenario(args.plant, args.scenario, args.diagram, args.params)
+    from systems.studies.own_scenarios import own_key
+    return get(own_key(args.plant, args.scenario, args.diagram, args.params))
 
 
 def cmd_simulate(args) -> int:
@@ -82,7 +83,7 @@ def cmd_simulate(args) -> int:
     finally:
         if bar is not None:
             bar.close()
-    write_outputs(res, args.out, args.plot, args.quiet)
+    write_outputs(check_run(res), args.out, args.plot, args.quiet)
     return settle_status(res, "simulate")
 
 

@@ -1,9 +1,10 @@
 """Scenarios of your own models: a scenario's controller on your plant, or a whole diagram of yours.
 
-    sc = own_scenario(plant="my_plant.py:plant", base="scalar")     # ptes simulate scalar --plant ...
-    sc = own_scenario(diagram="loop.py:loop", params="loop.py:LoopSet")   # ptes simulate --diagram ...
-    sc.name          # its key: the command line's words, e.g. "scalar --plant /abs/my_plant.py:plant"
-    get(sc.name)     # the same scenario, in any process (the sweep's workers resolve it by this key)
+    from systems.studies.scenarios import get
+    sc = get(own_key(plant="my_plant.py:plant", base="scalar"))     # ptes simulate scalar --plant ...
+    sc = get(own_key(diagram="loop.py:loop", params="loop.py:LoopSet"))   # ptes simulate --diagram ...
+    sc.name          # its key: the command line's words, e.g. "scalar --plant /abs/my_plant.py:plant",
+                     # by which any process (the sweep's workers) gets the same scenario
 
 --plant FILE.py:FUNC: FUNC() returns the plant, a blocks.Diagram (or Block) with the input theta
 and the output y (the shapes of the scenario's controller); the scenario's parameters and
@@ -26,8 +27,11 @@ from dataclasses import dataclass
 from blocks.base import Block
 from blocks.diagram import Diagram
 
+from blocks.suggest import unknown_name
+
 from systems.params.declare import declared
 from systems.studies.own_files import load_attr, split_ref
+from systems.studies.scenario_type import Scenario
 
 PLANT, DIAGRAM, PARAMS = " --plant ", "--diagram ", " --params "
 DIAGRAM_DT = 1e-4            # the default step of a diagram of your own (s)
@@ -47,9 +51,10 @@ def _absolute(ref: str, option: str) -> str:
     return f"{path}:{attr}"
 
 
-def own_scenario(plant: str | None = None, base: str | None = None, diagram: str | None = None,
-                 params: str | None = None):
-    """The Scenario of ``base --plant plant`` or of ``--diagram diagram [--params params]``."""
+def own_key(plant: str | None = None, base: str | None = None, diagram: str | None = None,
+            params: str | None = None) -> str:
+    """The key (for systems.studies.scenarios.get) of ``base --plant plant`` or of ``--diagram
+    diagram [--params params]``, the files named by their absolute paths."""
     if plant is not None:
         if diagram is not None or params is not None:
             raise ValueError("--plant FILE.py:FUNC replaces a SCENARIO's plant; --diagram FILE.py:FUNC "
@@ -57,23 +62,24 @@ def own_scenario(plant: str | None = None, base: str | None = None, diagram: str
         if base is None:
             raise ValueError("--plant FILE.py:FUNC needs a SCENARIO whose controller runs on it, "
                              "e.g. ptes simulate scalar --plant my_plant.py:plant")
-        return get(f"{base}{PLANT}{_absolute(plant, '--plant')}")
+        return f"{base}{PLANT}{_absolute(plant, '--plant')}"
     if diagram is None:
         raise ValueError("--params FILE.py:CLASS goes with --diagram FILE.py:FUNC")
     if base is not None:
         raise ValueError(f"give either SCENARIO ({base}) or --diagram FILE.py:FUNC (a whole diagram of "
                          "your own), not both; --plant FILE.py:FUNC runs SCENARIO's controller on your plant")
     key = DIAGRAM + _absolute(diagram, "--diagram")
-    return get(key + (PARAMS + _absolute(params, "--params") if params is not None else ""))
+    return key + (PARAMS + _absolute(params, "--params") if params is not None else "")
 
 
 _CACHE: dict = {}
 
 
-def get(key: str):
-    """The Scenario of a key made by ``own_scenario`` (built once per process)."""
+def get(key: str, registry: dict):
+    """The Scenario of a key made by ``own_key`` (built once per process); ``registry``: the
+    registered scenarios, whose controller a --plant key runs."""
     if key not in _CACHE:
-        _CACHE[key] = _plant_scenario(key) if PLANT in key else _diagram_scenario(key)
+        _CACHE[key] = _plant_scenario(key, registry) if PLANT in key else _diagram_scenario(key)
     return _CACHE[key]
 
 
@@ -101,14 +107,13 @@ def _function(ref: str, option: str):
     return fn
 
 
-def _plant_scenario(key: str):
-    from systems.studies.scenarios import SCENARIOS
-    from systems.studies.scenarios import get as get_builtin
-
+def _plant_scenario(key: str, registry: dict):
     base_name, _, ref = key.partition(PLANT)
-    base = get_builtin(base_name)
+    if base_name not in registry:
+        raise ValueError(unknown_name("scenario", base_name, registry, listing="one of"))
+    base = registry[base_name]
     if base.loop is None:
-        ok = ", ".join(n for n, s in SCENARIOS.items() if s.loop is not None)
+        ok = ", ".join(n for n, s in registry.items() if s.loop is not None)
         raise ValueError(f"--plant: scenario {base.name!r} has no plant port (its diagram is not a "
                          f"controller in a loop with a plant); one of {ok}")
     fn = _function(ref, "--plant")
@@ -144,8 +149,6 @@ def _diagram_scenario(key: str):
     if not isinstance(d, Diagram) or not d.outputs:
         raise ValueError(f"--diagram {ref}: the diagram exposes no output to record "
                          "(Diagram.expose_output)")
-    from systems.studies.scenarios import Scenario
-
     name = ref.rpartition("/")[2]
     return Scenario(key, cls, build, math.nan, DIAGRAM_DT, tuple(d.outputs),
                     f"the diagram {name}" + (f" with {pref.rpartition('/')[2]}" if pref else ""),

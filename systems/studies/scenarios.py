@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -32,13 +31,13 @@ from systems.algorithms.khv_alternative import alt_closed_loop
 from systems.algorithms.khv_multivar import multivar_closed_loop
 from systems.algorithms.khv_scalar import closed_loop
 from systems.params.scalar import IntegratorDemo
-from systems.params.declare import declared
 from systems.params.loops import AltKHVLoop, MultivarExpLoop, MultivarKHVLoop, ScalarExpLoop, ScalarKHVLoop
 from systems.params.plant_lag import LagKHV
 from systems.params.nonquadratic import LinexKHVLoop, QuarticKHVLoop
 from systems.algorithms.map_loops import map_loop
 from systems.algorithms.plant_loops import hammerstein_loop, wiener_loop
-from systems.studies.settling import scenario_check
+from systems.studies.scenario_type import Scenario
+from systems.studies import own_scenarios
 
 LOOP_COLUMNS = ("theta_hat", "z", "Gamma", "H_hat", "y", "theta")
 ERROR_COLUMNS = ("theta_err", "z_err", "Gamma_err", "H_err")
@@ -47,37 +46,6 @@ ERROR_COLUMNS = ("theta_err", "z_err", "Gamma_err", "H_err")
 UNITS = {"theta_hat": "1", "z": "1/s", "Gamma": "1", "H_hat": "1", "y": "1", "theta": "1",
          "theta_err": "1", "z_err": "1/s", "Gamma_err": "1", "H_err": "1",
          "x": "1", "K_T": "1/s", "u": "1/s", "v": "1/s"}
-
-
-@dataclass(frozen=True)
-class Scenario:
-    name: str
-    params: type
-    build: Callable
-    t_end: float
-    dt: float
-    columns: tuple
-    description: str
-    record_every: float = 0.01
-    dither: bool = True          # False: no dither in the diagram (averaged systems), dt not tied to omega
-    loop: Callable | None = None  # loop(p, plant=...): the scenario's controller on another plant
-    optimum: bool = True         # the parameter set's theta_star, H_star are the plant's optimum
-
-    def parameters(self) -> list:
-        """The declared parameters (systems.params.declare.Declared) of this scenario."""
-        return declared(self.params)
-
-    def parameter_names(self) -> list[str]:
-        return [d.name for d in self.parameters()]
-
-    def make_params(self, **overrides):
-        """A validated parameter set: the paper's defaults with ``overrides``."""
-        names = self.parameter_names()
-        unknown = [k for k in overrides if k not in names]
-        if unknown:
-            raise ValueError(unknown_name("parameter", unknown[0], names,
-                                          f" for scenario {self.name!r}"))
-        return self.params(**overrides)
 
 
 SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
@@ -110,10 +78,8 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
 
 def get(name: str) -> Scenario:
     """A registered scenario, or one of your own by its key (systems.studies.own_scenarios)."""
-    from systems.studies import own_scenarios
-
     if own_scenarios.is_own(name):
-        return own_scenarios.get(name)
+        return own_scenarios.get(name, SCENARIOS)
     try:
         return SCENARIOS[name]
     except KeyError:
@@ -155,10 +121,9 @@ def simulate(sc: Scenario, p, t_end: float | None = None, dt: float | None = Non
     pieces give the same numbers as one call: a piece ends on the step grid).
     on_nonfinite: as in Simulator.simulate; the DivergenceError's result (and the
     records 'warn' returns) are this function's record up to the divergence.
-    optimum: whether p's theta_star and H_star are the plant's optimum, against which the
-    prescribed times are checked (default ``sc.optimum``: True for the scenario's map, False
-    for a plant of your own, systems.studies.own_scenarios).
-    meta["settle_check"]: whether the run met its prescribed times (systems.studies.settling).
+    optimum: meta["optimum"], whether p's theta_star and H_star are the plant's optimum, against
+    which systems.studies.settling.check_run checks the prescribed times (default ``sc.optimum``:
+    True for the scenario's map, False for a plant of your own, systems.studies.own_scenarios).
     """
     wall = time.perf_counter()
     if t_end is None and math.isnan(sc.t_end):
@@ -174,7 +139,6 @@ def simulate(sc: Scenario, p, t_end: float | None = None, dt: float | None = Non
         dt = p.check_dt(dt) if sc.dither else p.check_dt(dt, dither=False)
     every = decimation(sc.record_every if record_every is None else record_every, dt)
     diagram = sc.build(p)
-    optimum = sc.optimum if optimum is None else bool(optimum)
     sim = Simulator(diagram, dt, backend=backend)
     record = list(sc.columns)
     units = {c: diagram.port_doc.get(c, (UNITS.get(c),))[0] or UNITS.get(c) for c in record}
@@ -205,8 +169,4 @@ def simulate(sc: Scenario, p, t_end: float | None = None, dt: float | None = Non
         parts.append(exc.result)
         exc.result = joined(diverged=exc)
         raise
-    res = joined()
-    check = scenario_check(res, p, optimum)
-    if check is not None:
-        res.meta["settle_check"] = check
-    return res
+    return joined(optimum=sc.optimum if optimum is None else bool(optimum))

@@ -1,6 +1,7 @@
 """Did a run settle? The check behind the "prescribed times met / missed" line of a summary.
 
-    check = settle_check(res, p.settle, p.theta_star, p.H_star)   # meta["settle_check"]
+    check = settle_check(res, p.settle, p.theta_star, p.H_star)
+    check_run(res)          # a scenario run (systems.studies.scenarios.simulate): meta["settle_check"]
     check["status"]       # "met", "late", "missed" or "unchecked"; check["text"]: the summary's words
 
 The band is the sweep's (``ptes sweep --band``, default 1e-2), measured as the sweep measures it
@@ -64,12 +65,14 @@ def settle_check(res, settle, theta_star=None, H_star=None, band: float = BAND) 
             "text": "missed (converged late): " + "; ".join(w for w in why if w)}
 
 
-def scenario_check(res, p, optimum: bool = True, band: float = BAND) -> dict | None:
-    """The settle check of a scenario run with parameter set ``p`` (None: it prescribes no
-    settle times). The optimum is p's theta_star and H_star (the loop set's map's);
-    ``optimum=False`` (a plant of your own) leaves it unknown."""
+def check_run(res, band: float = BAND):
+    """Add meta["settle_check"] to a run of systems.studies.scenarios.simulate whose parameter set
+    prescribes settle times; the optimum is its theta_star and H_star (the loop set's map's),
+    unless meta["optimum"] is False (a plant of your own). Returns ``res``."""
+    p = res.params
     settle = getattr(p, "settle", None)
-    if settle is None:
-        return None
-    ts, hs = (getattr(p, "theta_star", None), getattr(p, "H_star", None)) if optimum else (None, None)
-    return settle_check(res, settle, ts, hs, band)
+    if settle is not None:
+        known = res.meta.get("optimum", True)
+        ts, hs = (getattr(p, "theta_star", None), getattr(p, "H_star", None)) if known else (None, None)
+        res.meta["settle_check"] = settle_check(res, settle, ts, hs, band)
+    return res
