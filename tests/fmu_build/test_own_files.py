@@ -1,0 +1,101 @@
+"""An own diagram's file may import modules next to it (both FMU kinds), the --set typos and bad
+values of the FMU commands, and the prescribed-time check of ptes cosim for FMI 2.0 and 3.0 alike."""
+from __future__ import annotations
+
+import textwrap
+import zipfile
+
+import pytest
+
+from ptes import cli
+
+HELPER = '''
+from blocks.base import Block
+
+
+def hump_output(t, x, p, theta, y):
+    e = theta[0] - p[1]
+    y[0] = p[0] - p[2] * e * e
+
+
+class Hump(Block):
+    output_fn = staticmethod(hump_output)
+
+    def __init__(self, top=5.0, opt=2.0, k=0.4):
+        super().__init__()
+        for name, value in (("top", top), ("opt", opt), ("k", k)):
+            self.add_param(name, value)
+        self.add_input("theta", ())
+        self.add_output("y", ())
+        self.direct("theta", "y")
+'''
+
+PLANT = '''
+from blocks import Diagram, TransportDelay
+import hump_map
+
+
+def plant():
+    d = Diagram("hump")
+    d.add("delay", TransportDelay(5.0, history=-5.0))
+    d.add("map", hump_map.Hump())
+    d.connect("delay.y", "map.theta")
+    d.expose_input("theta", "delay.u")
+    d.expose_output("y", "map.y")
+    return d
+'''
+
+
+@pytest.fixture
+def own(tmp_path):
+    (tmp_path / "hump_map.py").write_text(textwrap.dedent(HELPER))
+    (tmp_path / "myplant.py").write_text(textwrap.dedent(PLANT))
+    return tmp_path
+
+
+def _ptes(capsys, *argv):
+    rc = cli.main([str(a) for a in argv])
+    out = capsys.readouterr()
+    return rc, out.out, out.err
+
+
+@pytest.mark.parametrize("target", ["c", "python"])
+def test_a_diagram_file_imports_the_module_next_to_it(own, capsys, target, c_fmu_dir):
+    out = own / target
+    rc, _, err = _ptes(capsys, "fmu", "build", "--diagram", f"{own}/myplant.py:plant", "--name", "HumpPlant",
+                       "--target", target, "--out", out, "--quiet")
+    assert rc == 0, err
+    fmu = out / "HumpPlant.fmu"
+    if target == "python":                   # bundled under own/, its import pointed there
+        names = zipfile.ZipFile(fmu).namelist()
+        helper = [n for n in names if n.endswith("/own/hump_map.py")]
+        assert helper
+        main = zipfile.ZipFile(fmu).read(helper[0].replace("hump_map.py", "myplant.py")).decode()
+        assert ".own import hump_map" in main
+    rc, out_text, err = _ptes(capsys, "cosim", "--controller", c_fmu_dir / "PTESController.fmu", "--plant", fmu,
+                              "--t-end", "0.2", "--out", own / f"{target}.csv", "--quiet")
+    assert rc == 0, err
+    last = (own / f"{target}.csv").read_text().splitlines()[-1].split(",")
+    assert abs(float(last[5]) - (5.0 - 0.4 * 49.0)) < 1e-9       # y = Q(theta0 = -5) in the first D
+
+
+def test_set_typos_get_a_suggestion_and_bad_values_name_the_option(own, capsys, c_fmu_dir, tmp_path):
+    rc, _, err = _ptes(capsys, "fmu", "build", "--model", "DelayedQuadraticMap", "--set", "thetastar=1",
+                       "--out", tmp_path / "x", "--quiet")
+    assert rc == 2 and "did you mean 'theta_star'?" in err and not (tmp_path / "x").exists()
+    rc, _, err = _ptes(capsys, "cosim", "--controller", c_fmu_dir / "PTESController.fmu",
+                       "--plant", c_fmu_dir / "DelayedQuadraticMap.fmu", "--set", "plant.theta_star=abc",
+                       "--t-end", "0.1", "--out", tmp_path / "c.csv")
+    assert rc == 2 and "--set plant.theta_star=abc: 'abc' is not a number" in err
+    assert not (tmp_path / "c.csv").exists()
+
+
+@pytest.mark.parametrize("which", ["c_fmu_dir", "c_fmu3_dir"])
+def test_cosim_checks_the_prescribed_times_for_fmi2_and_fmi3(capsys, request, which):
+    d = request.getfixturevalue(which)
+    rc, out, err = _ptes(capsys, "cosim", "--controller", d / "PTESController.fmu",
+                         "--plant", d / "DelayedQuadraticMap.fmu", "--set", "ctrl.D=1", "--set", "ctrl.T_star=10",
+                         "--set", "plant.D=1", "--t-end", "13")
+    assert rc == 0, err
+    assert "prescribed times met (within 0.01 of theta* = 2 and 1/H*" in out
+    assert "design: Gamma, H_hat from 6 s; theta_hat from 12 s" in out
