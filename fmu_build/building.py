@@ -40,11 +40,11 @@ def own_spec(diagram, name: str, params=None, settings: dict | None = None, valu
 
 
 def build(specs: list, target: str = "python", out="dist/fmu", with_ref: bool = False, jobs: int = 2,
-          ssp: bool = True, platforms="native", fmi: int = 2, log=print) -> list:
+          ssp: bool = True, platforms="native", fmi: int = 2, log=print, ref_input=None) -> list:
     """Build the FMUs of ``specs``: every spec is analysed (and, for C, generated, with the
     compilers of ``platforms`` found) before any file is written; then the FMUs, the SSP archives
-    and, with ``with_ref``, the references. ``platforms`` and ``fmi`` (2 or 3) are the C
-    target's."""
+    and, with ``with_ref``, the references (inputs from the CSV ``ref_input``, else around the
+    operating point). ``platforms`` and ``fmi`` (2 or 3) are the C target's."""
     _check_target(target)
     out = Path(out)
     structures = [analyse(s) for s in specs]
@@ -66,11 +66,36 @@ def build(specs: list, target: str = "python", out="dist/fmu", with_ref: bool = 
     if ssp:
         paths += _ssps(specs, fmus, out, log)
     if with_ref:
-        from fmu_build.host.crosscheck import write_reference
-        for spec in specs:
-            for f in write_reference(fmus[spec.name], spec):
-                log(f"wrote {f}")
+        refs = _references(specs, fmus, paths, ref_input)
+        for f in refs:
+            log(f"wrote {f}")
     return paths
+
+
+def _references(specs, fmus: dict, paths: list, ref_input=None) -> list:
+    """The Cross-Check references of every FMU built; a failed reference run removes every file
+    of the build and says that it was the reference run (a divergence stays exit 3)."""
+    from blocks.engine.divergence import DivergenceError
+    from fmu_build.host.crosscheck import write_reference
+
+    written = []
+    for spec in specs:
+        try:
+            written += write_reference(fmus[spec.name], spec, ref_input=ref_input)
+        except Exception as e:
+            for f in [*paths, *written, *(Path(f"{fmus[spec.name].with_suffix('')}{x}") for x in
+                                          ("_in.csv", "_ref.csv", "_ref.opt"))]:
+                Path(f).unlink(missing_ok=True)
+            inputs = f"the inputs of --ref-input {ref_input}" if ref_input else "inputs around its operating point"
+            what = (f"--with-ref: the reference run of {spec.name} (the engine's run of its diagram, "
+                    f"{inputs}, docs/fmu.md section 8)")
+            if isinstance(e, DivergenceError):
+                e.args = (f"{what}: {e}; nothing written",)
+                raise
+            if isinstance(e, (ValueError, OSError)):
+                raise ModelError(f"{what}: {e}; nothing written") from None
+            raise ModelError(f"{what} raised {type(e).__name__}: {e}; nothing written") from None
+    return written
 
 
 def _ssps(specs, fmus: dict, out: Path, log) -> list:

@@ -17,8 +17,8 @@ from pathlib import Path
 
 from fmu_build.host.cosim import run_cosim
 from blocks.engine.divergence import DivergenceError
-from systems.studies.cli_tools import (check_output_path, parse_assignments, progress_bar, settle_status,
-                                       write_diverged, write_outputs)
+from systems.studies.cli_tools import (check_input_path, check_output_path, parse_assignments, progress_bar,
+                                       settle_status, write_diverged, write_outputs)
 
 
 def cmd_fmu_build(args) -> int:
@@ -41,10 +41,12 @@ def cmd_fmu_build(args) -> int:
             raise ValueError(e) from None
     names = [item.partition("=")[0].strip() for item in args.set]
     sets = parse_assignments(args.set, strings=names)
+    if args.ref_input is not None and not args.with_ref:
+        raise ValueError("--ref-input FILE.csv gives the inputs of the reference run: add --with-ref")
     if args.diagram is None:
-        for option in ("name", "params"):
+        for option in ("name", "params", "ref_input"):
             if getattr(args, option) is not None:
-                raise ValueError(f"--{option} goes with --diagram FILE.py:FUNC (an FMU of your own diagram)")
+                raise ValueError(f"--{option.replace('_', '-')} goes with --diagram FILE.py:FUNC (an FMU of your own diagram)")
         build_all(args.out, args.target, dim=args.dim, names=args.model, settings=sets, with_ref=args.with_ref,
                   jobs=args.jobs, platforms=targets, fmi=args.fmi, log=log)
         return 0
@@ -52,8 +54,10 @@ def cmd_fmu_build(args) -> int:
         raise ValueError("give either --diagram FILE.py:FUNC (your own diagram) or --model NAME, not both")
     if args.name is None:
         raise ValueError("--diagram needs --name NAME: the FMU's model name (its file is NAME.fmu)")
+    if args.ref_input is not None:
+        check_input_path("--ref-input", args.ref_input)
     build([own_spec(args.diagram, args.name, args.params, sets)], args.target, args.out, args.with_ref,
-          ssp=False, platforms=targets, fmi=args.fmi, log=log)
+          ssp=False, platforms=targets, fmi=args.fmi, log=log, ref_input=args.ref_input)
     return 0
 
 
@@ -134,7 +138,11 @@ def register(sub) -> None:
     b.add_argument("--out", default="dist/fmu", metavar="DIR", help="output folder (default dist/fmu)")
     b.add_argument("--dim", type=int, default=2, metavar="N", help="size of the multivariable FMUs (default 2)")
     b.add_argument("--with-ref", action="store_true",
-                   help="also write FMI Cross-Check reference results next to each FMU")
+                   help="also write FMI Cross-Check reference results next to each FMU (the engine's run; "
+                        "a plant's theta around its theta_history or theta0, docs/fmu.md section 8)")
+    b.add_argument("--ref-input", default=None, metavar="FILE.csv",
+                   help="with --with-ref and --diagram: the reference run's inputs (a time column from 0 "
+                        "to 4 s and one column per input)")
     b.add_argument("--model", action="append", default=[], metavar="NAME",
                    help="build only this model (repeatable); also HammersteinPlant, WienerPlant, "
                         "PTESController_n<N>, DelayedQuadraticMap_n<N>")

@@ -60,10 +60,10 @@ class BowlPlant:
     top: float = param(5.0, doc="the map's maximum")
     opt: float = param(2.0, doc="where the map is largest")
     c2: float = param(0.4, bounds=">= 0", doc="quadratic coefficient")
-    c4: float = param(0.01, bounds=">= 0", doc="quartic coefficient")
-    tau: float = param(0.5, unit="s", bounds="> 0", doc="time constant of the lag")
+    c4: float = param(0.001, bounds=">= 0", doc="quartic coefficient")
+    tau: float = param(1e-4, unit="s", bounds="> 0", doc="time constant of the lag (a sensor's)")
     theta_history: float = param(-5.0, doc="theta on [-D, 0) (the controller's theta0)")
-    y0: float = param(-38.61, doc="the lag's output at t = 0 (Q(theta_history): at rest)")
+    y0: float = param(-17.001, doc="the lag's output at t = 0 (Q(theta_history): at rest)")
 
     def __post_init__(self):
         for name in ("top", "opt", "c2", "c4", "theta_history", "y0"):
@@ -84,3 +84,8 @@ def bowl_plant(p: BowlPlant) -> Diagram:
     d.expose_input("theta", "delay.u", unit="1", description="the actuation theta(t)")
     d.expose_output("y", "lag.y", unit="1", description="the lagged map output")
     return d
+
+
+def default_bowl_plant() -> Diagram:
+    """bowl_plant with the class's defaults: FUNC() for ptes simulate SCENARIO --plant FILE.py:FUNC."""
+    return bowl_plant(BowlPlant())

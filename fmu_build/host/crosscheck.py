@@ -13,7 +13,9 @@ pass it to ``simulate_fmu`` as ``output_interval`` to repeat the reference
 communication step from the DefaultExperiment instead). The inputs are slow
 signals (a few tenths of a hertz) sampled every 0.01 s and interpolated
 linearly by fmpy, so 1 ms steps resolve them; the FMUs keep their internal
-RK4 step dt = 1e-4 s.
+RK4 step dt = 1e-4 s. A plant's theta moves around its declared operating point
+(theta_history or theta0, by the dither's amplitude a: ``operating_point``), or the
+inputs are read from ``--ref-input FILE.csv``.
 
 fmpy's ``read_csv`` splits the header at every comma, so variables whose
 structured names contain one (matrix entries such as ``Gamma[1,2]``) are left
@@ -33,17 +35,66 @@ IN_DT = 0.01
 REL_TOL = 1e-4
 
 
-def _input_signal(name: str, start: float, t: np.ndarray) -> np.ndarray:
-    """A slow, smooth input around the variable's start value."""
+def _entry(value, index: int) -> float | None:
+    """Entry ``index`` of a declared number or vector (one number: for every entry); None if not numeric."""
+    try:
+        v = np.ravel(np.asarray(value, dtype=float))
+    except (TypeError, ValueError):
+        return None
+    return float(v[index] if v.size > index else v[0]) if v.size else None
+
+
+def operating_point(spec, v) -> tuple:
+    """(centre, amplitude) of the reference input ``v``: a plant's input theta (or its only input)
+    moves around its declared operating point, the parameter set's theta_history or theta0, by the
+    dither's amplitude a (0.5 where none is declared); any other input around its start value."""
+    p = spec.params
+    if v.key == "theta" or (len(spec.inputs) == 1 and v.key != "y"):
+        for name in ("theta_history", "theta0"):
+            centre = _entry(getattr(p, name, None), v.index)
+            if centre is not None and math.isfinite(centre):
+                amplitude = _entry(getattr(p, "a", None), v.index)
+                return centre, amplitude if amplitude is not None and math.isfinite(amplitude) else 0.5
+    return float(v.start or 0.0), 0.5
+
+
+def _input_signal(name: str, centre: float, amplitude: float, t: np.ndarray) -> np.ndarray:
+    """A slow, smooth input around ``centre`` (a few tenths of a hertz: the 1 ms steps resolve it)."""
     if name == "y":
         return -14.6 + 0.5 * np.sin(2 * math.pi * 0.2 * t)      # the scalar map's y(0) = Q(-5)
     k = int(name[name.index("[") + 1:-1]) if "[" in name else 1
-    return start + 0.5 * np.sin(2 * math.pi * 0.5 * k * t)
+    return centre + amplitude * np.sin(2 * math.pi * 0.5 * k * t)
 
 
-def write_reference(fmu, spec, stop_time: float = REF_STOP, step: float = REF_STEP) -> list:
+def read_ref_input(path, spec, stop_time: float) -> np.ndarray:
+    """The inputs of ``--ref-input FILE.csv``: a time column from 0 to at least ``stop_time`` and a
+    column per input (FMI 2.0 names, theta[1] ...); a ValueError names what is missing."""
+    from fmpy.util import read_csv
+
+    try:
+        table = read_csv(str(path))
+    except Exception as e:
+        raise ValueError(f"--ref-input {path}: not a CSV of input signals ({e})") from None
+    names = table.dtype.names
+    missing = [v.name for v in spec.inputs if v.name not in names[1:]]
+    if missing:
+        raise ValueError(f"--ref-input {path}: no column {missing[0]!r} (the inputs of {spec.name}: "
+                         f"{', '.join(v.name for v in spec.inputs)}; its columns: {', '.join(names)})")
+    t = np.asarray(table[names[0]], dtype=float)
+    if t.size < 2 or t[0] != 0.0 or t[-1] < stop_time or np.any(np.diff(t) <= 0):
+        raise ValueError(f"--ref-input {path}: its first column must be increasing times from 0 to at "
+                         f"least {stop_time:g} s (the reference's stop time)")
+    out = np.zeros(t.size, dtype=[("time", np.float64)] + [(v.name, np.float64) for v in spec.inputs])
+    out["time"] = t
+    for v in spec.inputs:
+        out[v.name] = np.asarray(table[v.name], dtype=float)
+    return out
+
+
+def write_reference(fmu, spec, stop_time: float = REF_STOP, step: float = REF_STEP, ref_input=None) -> list:
     """Write Model_in.csv (if it has inputs), Model_ref.csv (the engine's run of ``spec``, the
-    FMU's model) and Model_ref.opt next to the FMU; return the paths."""
+    FMU's model) and Model_ref.opt next to the FMU; return the paths. The inputs: those of the
+    CSV ``ref_input``, else slow signals around the operating point (``operating_point``)."""
     from fmpy import read_model_description
     from fmpy.util import read_csv, write_csv
 
@@ -51,11 +102,14 @@ def write_reference(fmu, spec, stop_time: float = REF_STOP, step: float = REF_ST
     stem = fmu.with_suffix("")
     outputs = [v.name for v in spec.outputs if "," not in v.name]
     written = []
-    t = np.linspace(0.0, stop_time, int(round(stop_time / IN_DT)) + 1)
-    signals = np.zeros(t.size, dtype=[("time", np.float64)] + [(v.name, np.float64) for v in spec.inputs])
-    signals["time"] = t
-    for v in spec.inputs:
-        signals[v.name] = _input_signal(v.name, float(v.start or 0.0), t)
+    if ref_input is not None:
+        signals = read_ref_input(ref_input, spec, stop_time)
+    else:
+        t = np.linspace(0.0, stop_time, int(round(stop_time / IN_DT)) + 1)
+        signals = np.zeros(t.size, dtype=[("time", np.float64)] + [(v.name, np.float64) for v in spec.inputs])
+        signals["time"] = t
+        for v in spec.inputs:
+            signals[v.name] = _input_signal(v.name, *operating_point(spec, v), t)
     fmi3 = read_model_description(str(fmu)).fmiVersion.startswith("3")
     path = Path(f"{stem}_in.csv")
     write_csv(str(path), _as_arrays(signals, spec.inputs) if fmi3 else signals)

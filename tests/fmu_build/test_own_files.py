@@ -99,3 +99,83 @@ def test_cosim_checks_the_prescribed_times_for_fmi2_and_fmi3(capsys, request, wh
     assert rc == 0, err
     assert "prescribed times met (within 0.01 of theta* = 2 and 1/H*" in out
     assert "design: Gamma, H_hat from 6 s; theta_hat from 12 s" in out
+
+
+RECIPROCAL = '''
+from dataclasses import dataclass
+
+from blocks import Diagram
+from blocks.base import Block
+from systems.params.declare import param
+
+
+def inverse_output(t, x, p, theta, y):
+    y[0] = 1.0 / theta[0]
+
+
+class Inverse(Block):
+    output_fn = staticmethod(inverse_output)
+
+    def __init__(self):
+        super().__init__()
+        self.add_input("theta", ())
+        self.add_output("y", ())
+        self.direct("theta", "y")
+
+
+def lag_output(t, x, p, u, y):
+    y[0] = x[0]
+
+
+def lag_derivative(t, x, p, u, dx):
+    dx[0] = (u[0] - x[0]) / 0.1
+
+
+class Lag(Block):
+    output_fn = staticmethod(lag_output)
+    derivative_fn = staticmethod(lag_derivative)
+
+    def __init__(self):
+        super().__init__()
+        self.add_state("x", 0.5)
+        self.add_input("u", ())
+        self.add_output("y", ())
+
+
+@dataclass
+class InverseParams:
+    theta_history: float = param(2.0, doc="the operating point")
+
+
+def inverse(p):
+    d = Diagram("inverse")
+    d.add("map", Inverse())
+    d.add("lag", Lag())
+    d.connect("map.y", "lag.u")
+    d.expose_input("theta", "map.theta")
+    d.expose_output("y", "lag.y")
+    return d
+'''
+
+
+def test_with_ref_drives_the_plant_around_its_operating_point_and_a_failed_one_writes_nothing(tmp_path, capsys):
+    (tmp_path / "inverse.py").write_text(textwrap.dedent(RECIPROCAL))
+    args = ["fmu", "build", "--diagram", f"{tmp_path}/inverse.py:inverse", "--params",
+            f"{tmp_path}/inverse.py:InverseParams", "--name", "Inverse", "--target", "c", "--with-ref", "--quiet"]
+    rc, _, err = _ptes(capsys, *args, "--out", tmp_path / "ok")       # theta = 2 +- 0.5: y finite
+    assert rc == 0, err
+    from fmpy.util import read_csv
+    theta = read_csv(str(tmp_path / "ok" / "Inverse_in.csv"))["theta"]
+    assert abs(theta.min() - 1.5) < 1e-3 and abs(theta.max() - 2.5) < 1e-3
+    rc, _, err = _ptes(capsys, "fmu", "verify", tmp_path / "ok" / "Inverse.fmu", "--rtol", "1e-12")
+    assert rc == 0, err
+    rc, _, err = _ptes(capsys, *args, "--set", "theta_history=0", "--out", tmp_path / "bad")   # 1/0
+    assert rc == 3 and "--with-ref: the reference run of Inverse" in err and "nothing written" in err
+    assert not list((tmp_path / "bad").glob("*"))
+    (tmp_path / "in.csv").write_text("time,theta\n0,1\n5,3\n")
+    rc, _, err = _ptes(capsys, *args, "--ref-input", tmp_path / "in.csv", "--out", tmp_path / "csv")
+    assert rc == 0, err
+    assert read_csv(str(tmp_path / "csv" / "Inverse_in.csv"))["theta"].tolist() == [1.0, 3.0]
+    (tmp_path / "in2.csv").write_text("time,u\n0,1\n5,3\n")
+    rc, _, err = _ptes(capsys, *args, "--ref-input", tmp_path / "in2.csv", "--out", tmp_path / "csv2")
+    assert rc == 2 and "no column 'theta'" in err and not list((tmp_path / "csv2").glob("*"))
