@@ -76,6 +76,7 @@ def build(specs: list, target: str = "python", out="dist/fmu", with_ref: bool = 
 def _ssps(specs, fmus: dict, out: Path, log) -> list:
     """The SSP archive of each system whose controller and plant were both built."""
     from fmu_build.host.ssp import write_ssp
+    from fmu_build.host.wiring import loop_connections
 
     systems: dict = {}
     for s in specs:
@@ -84,7 +85,8 @@ def _ssps(specs, fmus: dict, out: Path, log) -> list:
     paths = []
     for system, roles in systems.items():
         if {"controller", "plant"} <= set(roles):
-            p = write_ssp(out / f"{system}.ssp", fmus[roles["controller"]], fmus[roles["plant"]], name=system)
+            ctrl, plant = fmus[roles["controller"]], fmus[roles["plant"]]
+            p = write_ssp(out / f"{system}.ssp", {"ctrl": ctrl, "plant": plant}, loop_connections(ctrl), name=system)
             log(f"built {p}")
             paths.append(p)
     return paths

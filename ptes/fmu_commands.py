@@ -1,17 +1,21 @@
-"""The FMU commands of `ptes`: fmu build, fmu verify, cosim and demo.
+"""The FMU commands of `ptes`: fmu build, fmu verify, cosim, ssp and demo.
 
     ptes fmu build [--target python|c] [--fmi 2|3] [--platforms native|all|LIST] [--out DIR] [--dim N]
                    [--model NAME ...] [--set NAME=VALUE ...] [--with-ref] [--jobs J]
     ptes fmu build --diagram FILE.py:FUNC --name NAME [--params FILE.py:CLASS] [--target python|c]
                    [--fmi 2|3] [--platforms ...] [--set NAME=VALUE ...] [--out DIR] [--with-ref]
     ptes cosim --controller F.fmu --plant F.fmu [--t-end S] [--step S] [--step-order ORDER]
-               [--out FILE.csv] [--plot FILE.png]
+               [--set INST.NAME=VALUE ...] [--out FILE.csv] [--plot FILE.png]
+    ptes cosim [--controller F.fmu] [--plant F.fmu] [--fmu NAME=F.fmu ...] --connect FROM=TO ... [...]
     ptes cosim --ssp FILE.ssp [...]
+    ptes ssp [--controller F.fmu] [--plant F.fmu] [--fmu NAME=F.fmu ...] [--connect FROM=TO ...]
+             [--set INST.NAME=VALUE ...] [--t-end S] [--step S] [--name NAME] --out FILE.ssp
     ptes fmu verify FILE.fmu [--ref FILE_ref.csv] [--rtol R]
     ptes demo --out DIR
 """
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
@@ -63,17 +67,25 @@ def cmd_fmu_verify(args) -> int:
     return verify(args.fmu, args.ref, args.rtol)
 
 
+def _warn(line: str):
+    print(f"warning: {line}", file=sys.stderr)
+
+
 def cmd_cosim(args) -> int:
+    from fmu_build.host.wiring import parse_connections, parse_fmus
+
     check_output_path("--out", args.out)
     check_output_path("--plot", args.plot)
+    fmus, conns = parse_fmus(args.fmu), parse_connections(args.connect)
+    sets = parse_assignments(args.set, qualified=True)
     bar = progress_bar("cosim", args.quiet)
 
     def title():
-        return "co-simulation " + (Path(args.ssp).name if args.ssp else
-                                   f"{Path(args.controller).name} + {Path(args.plant).name}")
+        files = [f for f in (args.controller, args.plant) if f] + list(fmus.values())
+        return "co-simulation " + (Path(args.ssp).name if args.ssp else " + ".join(Path(f).name for f in files))
     try:
         res = run_cosim(args.controller, args.plant, args.ssp, args.t_end, args.step, args.record_every,
-                        parse_assignments(args.set, qualified=True), bar, args.step_order)
+                        sets, bar, args.step_order, fmus, conns, warn=_warn)
     except DivergenceError as exc:           # exit 3 (cli_tools.run), the records up to then kept
         if bar is not None:
             bar.close()
@@ -86,6 +98,31 @@ def cmd_cosim(args) -> int:
             bar.close()
     res.meta["title"] = title()
     write_outputs(res, args.out, args.plot, args.quiet)
+    return 0
+
+
+def cmd_ssp(args) -> int:
+    from fmu_build.host.cosim import experiment
+    from fmu_build.host.master import CoSimulation
+    from fmu_build.host.ssp import write_ssp
+    from fmu_build.host.wiring import disagreements, parse_connections, parse_fmus, system
+
+    check_output_path("--out", args.out)
+    fmus, conns = system(args.controller, args.plant, parse_fmus(args.fmu), parse_connections(args.connect))
+    sets = parse_assignments(args.set, qualified=True)
+    sim = CoSimulation(fmus, conns, sets)                    # the wiring checked, nothing instantiated
+    for line in disagreements(sim):
+        _warn(line)
+    t0, t1, h = experiment(fmus)
+    t_end = args.t_end if args.t_end is not None else (t1 if t1 is not None else 100.0)
+    step = args.step if args.step is not None else (h if h is not None else 1e-4)
+    for option, value in (("--t-end", t_end - t0), ("--step", step)):
+        if not 0.0 < value < float("inf"):
+            raise ValueError(f"{option} = {value!r} must be a finite number > 0" +
+                             (f" (after the start time {t0!r})" if option == "--t-end" else ""))
+    path = write_ssp(args.out, fmus, conns, {**sim.parameters, **sim.inputs}, (t0, t_end, step), args.name)
+    if not args.quiet:
+        print(f"wrote {path}")
     return 0
 
 
@@ -164,12 +201,12 @@ def register(sub) -> None:
                    help="largest relative deviation accepted (default: RelTol of FILE_ref.opt)")
     v.set_defaults(func=cmd_fmu_verify)
 
-    c = sub.add_parser("cosim", help="co-simulate a controller FMU and a plant FMU (or an SSP)",
+    c = sub.add_parser("cosim", help="co-simulate a controller FMU and a plant FMU, any FMUs, or an SSP",
                        description="Fixed-step co-simulation over fmpy, Jacobi or Gauss-Seidel (see "
-                                   "fmu_build/host/master.py).")
-    c.add_argument("--controller", metavar="F.fmu", help="controller FMU (input y, output theta)")
-    c.add_argument("--plant", metavar="F.fmu", help="plant FMU (input theta, output y)")
-    c.add_argument("--ssp", metavar="FILE.ssp", help="an SSP 1.0 archive instead of the two FMUs")
+                                   "fmu_build/host/master.py); the wiring is checked before the run "
+                                   "(docs/fmu.md section 13).")
+    _wiring_options(c)
+    c.add_argument("--ssp", metavar="FILE.ssp", help="an SSP 1.0 archive instead of the FMUs")
     c.add_argument("--t-end", type=float, default=None, metavar="S",
                    help="final time (default: the SSP's or the controller's default experiment)")
     c.add_argument("--step", type=float, default=None, metavar="S",
@@ -182,11 +219,29 @@ def register(sub) -> None:
                         "plant,ctrl; with Gauss-Seidel set ctrl.master_order=gauss-seidel "
                         "(docs/theory.md section 11)")
     c.add_argument("--set", action="append", default=[], metavar="INST.NAME=VALUE",
-                   help="set an FMU parameter, e.g. ctrl.input_mode=hold or plant.D=4")
+                   help="set an FMU parameter, e.g. ctrl.input_mode=hold or plant.D=4, or give an "
+                        "unconnected input a constant value")
     c.add_argument("--out", default=None, metavar="FILE.csv", help="write the CSV ('-': stdout)")
     c.add_argument("--plot", default=None, metavar="FILE.png", help="plot theta_hat, Gamma and y")
     c.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
     c.set_defaults(func=cmd_cosim)
+
+    w = sub.add_parser("ssp", help="write an SSP 1.0 archive of FMUs, their connections and parameter values",
+                       description="Writes FILE.ssp: SystemStructure.ssd (components, connectors, "
+                                   "connections, parameter values, default experiment) and the FMUs under "
+                                   "resources/; read by ptes cosim --ssp, fmpy's simulate_ssp and libcosim "
+                                   "(docs/fmu.md section 13). The wiring is checked first.")
+    _wiring_options(w)
+    w.add_argument("--set", action="append", default=[], metavar="INST.NAME=VALUE",
+                   help="a parameter value (or an unconnected input's constant) stored in the SSP")
+    w.add_argument("--t-end", type=float, default=None, metavar="S",
+                   help="the default experiment's stop time (default: the controller's, else 100)")
+    w.add_argument("--step", type=float, default=None, metavar="S",
+                   help="the communication step, osp:FixedStepAlgorithm (default: the controller's, else 1e-4)")
+    w.add_argument("--name", default=None, metavar="NAME", help="the system's name (default: the file's stem)")
+    w.add_argument("--out", required=True, metavar="FILE.ssp", help="the archive to write")
+    w.add_argument("--quiet", action="store_true")
+    w.set_defaults(func=cmd_ssp)
 
     d = sub.add_parser("demo", help="build the FMUs and co-simulate the scalar paper example",
                        description="Builds the FMUs into DIR/fmu and co-simulates PTESController + "
@@ -196,3 +251,14 @@ def register(sub) -> None:
     d.add_argument("--step", type=float, default=None, metavar="S", help="communication step (default 1e-4 s)")
     d.add_argument("--quiet", action="store_true")
     d.set_defaults(func=cmd_demo)
+
+
+def _wiring_options(p) -> None:
+    p.add_argument("--controller", metavar="F.fmu", help="the instance ctrl (the project's: input y, output theta)")
+    p.add_argument("--plant", metavar="F.fmu", help="the instance plant (the project's: input theta, output y)")
+    p.add_argument("--fmu", action="append", default=[], metavar="NAME=F.fmu",
+                   help="one more FMU instance named NAME (repeatable)")
+    p.add_argument("--connect", action="append", default=[], metavar="FROM=TO",
+                   help="an output to an input, INSTANCE.OUTPUT=INSTANCE.INPUT, e.g. ctrl.theta=plant.lambda_cmd "
+                        "(repeatable; default with --controller and --plant only: ctrl.theta=plant.theta, "
+                        "plant.y=ctrl.y)")

@@ -5,39 +5,44 @@ from __future__ import annotations
 import math
 
 
-def _experiment(path) -> tuple:
+def experiment(fmus: dict) -> tuple:
+    """(t0, t1, step) of the default experiment of the first FMU that has one (ctrl first)."""
     from fmu_build.host.archive import read_description
 
-    ex = read_description("--controller", path).defaultExperiment
-    if ex is None:
-        return 0.0, None, None
-    f = lambda v: None if v is None else float(v)
-    return f(ex.startTime) or 0.0, f(ex.stopTime), f(ex.stepSize)
+    for inst in sorted(fmus, key=lambda i: i != "ctrl"):
+        ex = read_description(inst, fmus[inst]).defaultExperiment
+        if ex is not None:
+            f = lambda v: None if v is None else float(v)
+            return f(ex.startTime) or 0.0, f(ex.stopTime), f(ex.stepSize)
+    return 0.0, None, None
 
 
 def run_cosim(controller=None, plant=None, ssp=None, t_end=None, step=None, record_every=0.01,
-              sets=None, progress=False, order="jacobi"):
-    """Co-simulate controller + plant (or an SSP); returns the Result, its columns in the
-    `ptes simulate` layout (theta_hat, z, Gamma, H_hat, y, theta) for a controller-plant loop.
-    order: the master's step order (CoSimulation's ``order``). A diverging run raises
-    CoSimDiverged, its ``result`` in the same layout."""
+              sets=None, progress=False, order="jacobi", fmus=None, connections=None, warn=None):
+    """Co-simulate controller + plant, any FMUs (``fmus`` {instance: file}, ``connections``
+    [(FROM, TO)]: see fmu_build.host.wiring.system) or an SSP; returns the Result, its columns
+    in the `ptes simulate` layout (theta_hat, z, Gamma, H_hat, y, theta) when an instance is
+    named ctrl, y being the output that drives ctrl.y. order: the master's step order
+    (CoSimulation's ``order``); warn(line): told, before the run, of each parameter on which two
+    FMUs disagree (``wiring.disagreements``). A diverging run raises CoSimDiverged, its
+    ``result`` in the same layout."""
     from blocks.result import Result
 
-    from fmu_build.host.archive import check_archive, read_description
-    from fmu_build.host.master import CoSimDiverged, CoSimError
-    from fmu_build.host.loops import controller_plant, from_ssp, ptes_columns, ptes_units
+    from fmu_build.host.archive import check_archive
+    from fmu_build.host.master import CoSimDiverged, CoSimError, CoSimulation
+    from fmu_build.host.loops import from_ssp, ptes_columns, ptes_units
+    from fmu_build.host.wiring import disagreements, system
 
     if ssp:
-        if controller or plant:
-            raise CoSimError("give either --ssp or --controller/--plant, not both")
+        if controller or plant or fmus or connections:
+            raise CoSimError("give either --ssp or the FMUs (--controller/--plant, --fmu, --connect), not both")
         sim, (t0, t1, h) = from_ssp(check_archive("--ssp", ssp), sets, label="--ssp", order=order)
     else:
-        if not (controller and plant):
-            raise CoSimError("give --controller F.fmu and --plant F.fmu (or --ssp FILE.ssp)")
-        read_description("--controller", controller)       # exit 2 naming the option
-        read_description("--plant", plant)
-        sim = controller_plant(controller, plant, sets, order)
-        t0, t1, h = _experiment(controller)
+        named, conns = system(controller, plant, fmus, connections)
+        sim = CoSimulation(named, conns, sets, order=order)
+        t0, t1, h = experiment(named)
+    for line in disagreements(sim) if warn is not None else ():
+        warn(line)
     t_end = t_end if t_end is not None else (t1 if t1 is not None else 100.0)
     step = step if step is not None else (h if h is not None else 1e-4)
     if not (isinstance(step, (int, float)) and 0.0 < step < math.inf):
@@ -45,10 +50,11 @@ def run_cosim(controller=None, plant=None, ssp=None, t_end=None, step=None, reco
     if record_every is not None and not (0.0 < record_every < math.inf):
         raise CoSimError(f"--record-every = {record_every!r} must be a finite number > 0")
     every = max(1, int(round(record_every / step))) if record_every else 1
+    y_from = next((f"{si}.{sv}" for si, sv, di, dv in sim.connections if (di, dv) == ("ctrl", "y")), "plant.y")
 
     def layout(res):
         if any(n.startswith("ctrl.") for n in res.columns):
-            res = Result(res.t, ptes_columns(res), {**res.meta, "units": ptes_units(res)})
+            res = Result(res.t, ptes_columns(res, y_from=y_from), {**res.meta, "units": ptes_units(res, y_from=y_from)})
         res.meta.update(prescribed_times(sim))
         return res
     try:

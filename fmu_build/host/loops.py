@@ -12,18 +12,10 @@ from fmu_build.host.master import CoSimError, CoSimulation
 def controller_plant(controller, plant, parameters=None, order="jacobi") -> CoSimulation:
     """The closed loop ctrl.theta -> plant.theta, plant.y -> ctrl.y (scalar or n-vector theta);
     order: as CoSimulation's (instances "ctrl" and "plant")."""
-    from fmu_build.host.archive import ArchiveError, read_description
+    from fmu_build.host.wiring import loop_connections
 
-    try:
-        md = read_description("controller", controller)
-    except ArchiveError as exc:
-        raise CoSimError(str(exc)) from None
-    thetas = [v.name for v in md.modelVariables if v.causality == "output"
-              and (v.name == "theta" or v.name.startswith("theta["))]
-    if not thetas:
-        raise CoSimError(f"{controller}: the controller has no output 'theta' or 'theta[i]'")
-    conns = [(f"ctrl.{n}", f"plant.{n}") for n in thetas] + [("plant.y", "ctrl.y")]
-    return CoSimulation({"ctrl": controller, "plant": plant}, conns, parameters, order=order)
+    return CoSimulation({"ctrl": controller, "plant": plant}, loop_connections(controller), parameters,
+                        order=order)
 
 
 def from_ssp(path, parameters=None, label: str = "SSP", order="jacobi") -> tuple:
@@ -38,23 +30,25 @@ def from_ssp(path, parameters=None, label: str = "SSP", order="jacobi") -> tuple
     return sim, system["experiment"]
 
 
-def _ptes_layout(names, ctrl: str, plant: str):
+def _ptes_layout(names, ctrl: str, y_from: str):
     """(base, [the recorded names of its entries]) per column of the `ptes simulate` layout."""
-    for base, inst in (("theta_hat", ctrl), ("z", ctrl), ("Gamma", ctrl), ("H_hat", ctrl),
-                       ("y", plant), ("theta", ctrl)):
-        yield base, [k for k in names if k == f"{inst}.{base}" or k.startswith(f"{inst}.{base}[")]
+    for base, ref in (("theta_hat", f"{ctrl}.theta_hat"), ("z", f"{ctrl}.z"), ("Gamma", f"{ctrl}.Gamma"),
+                      ("H_hat", f"{ctrl}.H_hat"), ("y", y_from), ("theta", f"{ctrl}.theta")):
+        yield base, [k for k in names if k == ref or k.startswith(f"{ref}[")]
 
 
-def ptes_units(res: Result, ctrl: str = "ctrl", plant: str = "plant") -> dict:
+def ptes_units(res: Result, ctrl: str = "ctrl", plant: str = "plant", y_from: str | None = None) -> dict:
     """The units of the ``ptes_columns`` (the FMUs' declared units of their first entries)."""
     units = res.meta.get("units", {})
-    return {base: units[found[0]] for base, found in _ptes_layout(list(units), ctrl, plant) if found}
+    return {base: units[found[0]] for base, found in _ptes_layout(list(units), ctrl, y_from or f"{plant}.y")
+            if found}
 
 
-def ptes_columns(res: Result, ctrl: str = "ctrl", plant: str = "plant") -> dict:
-    """The `ptes simulate` layout: theta_hat, z, Gamma, H_hat, y, theta (vectors/matrices shaped)."""
+def ptes_columns(res: Result, ctrl: str = "ctrl", plant: str = "plant", y_from: str | None = None) -> dict:
+    """The `ptes simulate` layout: theta_hat, z, Gamma, H_hat, y, theta (vectors/matrices shaped);
+    y is ``y_from`` (default plant.y: the output that drives ctrl.y)."""
     cols = {}
-    for base, names in _ptes_layout(list(res.columns), ctrl, plant):
+    for base, names in _ptes_layout(list(res.columns), ctrl, y_from or f"{plant}.y"):
         if not names:
             continue
         if "[" not in names[0]:

@@ -56,7 +56,7 @@ from systems.studies.cli_tools import Progress
 
 from fmu_build.runtime import hostfix
 from fmu_build.host.master_instance import (REAL, STATUS, CoSimDiverged, CoSimError, _Fmu, _Log, _split,
-                                            step_sequence)
+                                            step_sequence, type_kind)
 
 hostfix.install()
 
@@ -88,23 +88,28 @@ class CoSimulation:
             di, dv = self._resolve(dst, "input")
             if (di, dv) in fed:
                 raise CoSimError(f"input {dst} is connected twice (from {fed[(di, dv)]} and {src})")
-            for name, var in ((src, self.fmus[si].vars[sv]), (dst, self.fmus[di].vars[dv])):
-                if var.type not in REAL:
-                    raise CoSimError(f"{name} is of type {var.type}; only Real connections are supported")
+            types = (self.fmus[si].vars[sv].type, self.fmus[di].vars[dv].type)
+            if type_kind(types[0]) != type_kind(types[1]):
+                raise CoSimError(f"type mismatch: {src} is {types[0]} but {dst} is {types[1]}")
+            if types[0] not in REAL:
+                raise CoSimError(f"{src} -> {dst} is of type {types[0]}; only Real connections are supported")
             if self.fmus[si].size(sv) != self.fmus[di].size(dv):
                 raise CoSimError(f"{src} has {self.fmus[si].size(sv)} values but {dst} has {self.fmus[di].size(dv)}")
             fed[(di, dv)] = src
             self.connections.append((si, sv, di, dv))
+        for ref in [r for r in self.parameters if self._is_input(r)]:     # a value for an input: a constant
+            self.inputs[ref] = self.parameters.pop(ref)
         for ref in self.inputs:
             di, dv = self._resolve(ref, "input")
             if (di, dv) in fed:
                 raise CoSimError(f"input {ref} is both connected (from {fed[(di, dv)]}) and given a value")
             fed[(di, dv)] = "a constant"
-        missing = [f"{n}.{v.name}" for n, f in self.fmus.items() for v in f.md.modelVariables
+        missing = [f"{n}.{v.name}" + (f" (start {v.start})" if v.start is not None else "")
+                   for n, f in self.fmus.items() for v in f.md.modelVariables
                    if v.causality == "input" and (n, v.name) not in fed]
         if missing:
-            raise CoSimError(f"unconnected input(s): {', '.join(missing)} (connect them, or give "
-                             "them a constant value with inputs={...})")
+            raise CoSimError(f"unconnected input(s): {', '.join(missing)}: connect each (--connect FROM=TO) "
+                             "or give it a constant value (--set INST.INPUT=VALUE; inputs={...})")
         for ref in self.parameters:
             inst, var = _split(ref)
             if inst not in self.fmus:
@@ -114,6 +119,11 @@ class CoSimulation:
             if v.causality not in ("parameter", "input") or v.variability == "constant":
                 raise CoSimError(f"{ref} is a {v.causality} ({v.variability}), not a settable parameter")
         self._plan()
+
+    def _is_input(self, ref: str) -> bool:
+        inst, var = _split(ref)
+        f = self.fmus.get(inst)
+        return f is not None and var in f.vars and f.vars[var].causality == "input"
 
     def _resolve(self, ref: str, causality: str) -> tuple:
         inst, var = _split(ref)

@@ -254,6 +254,13 @@ def _split(ref: str) -> tuple:
     return inst, var
 
 
+def type_kind(fmi_type: str) -> str:
+    """Real, Integer, Boolean, String or Enumeration: an FMI 2.0 or FMI 3.0 type's kind."""
+    return {"Float64": "Real", "Float32": "Real", "Int8": "Integer", "UInt8": "Integer", "Int16": "Integer",
+            "UInt16": "Integer", "Int32": "Integer", "UInt32": "Integer", "Int64": "Integer",
+            "UInt64": "Integer"}.get(fmi_type, fmi_type)
+
+
 def step_sequence(order, names: list):
     """None for Jacobi, else the instance names in Gauss-Seidel order (CoSimError otherwise)."""
     if isinstance(order, str) and order == "jacobi":

@@ -1,4 +1,5 @@
-"""SSP 1.0 archives: KHVClosedLoop.ssp (controller + plant) and a small reader.
+"""SSP 1.0 archives of FMUs, connections and parameter values (KHVClosedLoop.ssp, ``ptes ssp``)
+and a small reader.
 
 The archive is a plain SSP 1.0 zip: ``SystemStructure.ssd`` at the root and the
 FMUs under ``resources/``, FMI 2.0 or FMI 3.0 ones (an FMI 3.0 Float64 connector is an
@@ -6,8 +7,10 @@ FMUs under ``resources/``, FMI 2.0 or FMI 3.0 ones (an FMI 3.0 Float64 connector
 array variable cannot be one). The SSD's DefaultExperiment gives startTime and
 stopTime (SSP 1.0 has no step size attribute); the communication step is in the
 Open Simulation Platform annotation ``osp:FixedStepAlgorithm baseStepSize``,
-which libcosim reads. fmpy's ``simulate_ssp`` reads neither: pass
-start_time/stop_time/step_size to it (``read_ssp(...)["experiment"]``). fmpy
+which libcosim reads. Parameter values are each component's ParameterBinding with an inline
+ssv:ParameterSet (libcosim applies them). fmpy's ``simulate_ssp`` reads none of these: pass
+start_time/stop_time/step_size to it (``read_ssp(...)["experiment"]``) and the values as its
+``parameter_set`` (``fmpy_parameter_set``). fmpy
 steps the components in a fixed Jacobi order (every component steps with the
 inputs of the previous communication point; the connector values start at 0.0,
 so the very first step sees y = 0 and theta = 0, which the KHV loop ignores
@@ -23,6 +26,7 @@ from xml.etree.ElementTree import Element, ParseError, SubElement, fromstring, t
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
       "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
 
 
@@ -30,9 +34,12 @@ def _q(prefix: str, tag: str) -> str:
     return f"{{{NS[prefix]}}}{tag}"
 
 
-def write_ssp(path, controller, plant, experiment=(0.0, 100.0, 1e-4), name: str | None = None) -> Path:
-    """SSP of the loop ctrl.theta -> plant.theta, plant.y -> ctrl.y with both FMUs inside
-    (name: the system's, default the file's stem)."""
+def write_ssp(path, fmus: dict, connections, parameters: dict | None = None, experiment=(0.0, 100.0, 1e-4),
+              name: str | None = None) -> Path:
+    """SSP of the FMUs {instance: file} with the connections [("a.out", "b.in"), ...] and the
+    parameter values {"a.name": value} (a ParameterBinding of each component, its values inline);
+    name: the system's (default the file's stem). The FMUs go in as resources/<file name>, once
+    each; two different files of one name are refused."""
     from fmpy import read_model_description
     from xml.etree import ElementTree
 
@@ -40,16 +47,26 @@ def write_ssp(path, controller, plant, experiment=(0.0, 100.0, 1e-4), name: str 
         ElementTree.register_namespace(prefix, uri)
     path = Path(path)
     name = name or path.stem
-    comps = [("ctrl", Path(controller)), ("plant", Path(plant))]
+    comps = [(inst, Path(fmu)) for inst, fmu in fmus.items()]
+    sources = {}
+    for inst, fmu in comps:
+        other = sources.setdefault(fmu.name, fmu)
+        if other.resolve() != fmu.resolve():
+            raise ValueError(f"{inst}: {fmu} and {other} have the same file name; an SSP keeps one "
+                             f"resources/{fmu.name}: rename one")
     root = Element(_q("ssd", "SystemStructureDescription"),
                    {"version": "1.0", "name": name, "generationTool": "khv-ptes fmu_build"})
-    mds = [read_model_description(str(fmu)) for _, fmu in comps]
-    system = SubElement(root, _q("ssd", "System"),
-                        {"name": name, "description": f"controller {mds[0].modelName} + plant {mds[1].modelName}: "
-                         "ctrl.theta -> plant.theta, plant.y -> ctrl.y"})
+    mds = {inst: read_model_description(str(fmu)) for inst, fmu in comps}
+    described = " + ".join(f"{inst} {md.modelName}" for inst, md in mds.items())
+    system = SubElement(root, _q("ssd", "System"), {"name": name, "description": f"{described}: " + ", ".join(
+        f"{a} -> {b}" for a, b in connections)})
     elements = SubElement(system, _q("ssd", "Elements"))
-    thetas = []
-    for (inst, fmu), md in zip(comps, mds):
+    values = {}
+    for ref, value in (parameters or {}).items():
+        inst, _, var = ref.partition(".")
+        values.setdefault(inst, {})[var] = value
+    for inst, fmu in comps:
+        md = mds[inst]
         comp = SubElement(elements, _q("ssd", "Component"),
                           {"name": inst, "type": "application/x-fmu-sharedlibrary",
                            "source": f"resources/{fmu.name}"})
@@ -57,17 +74,18 @@ def write_ssp(path, controller, plant, experiment=(0.0, 100.0, 1e-4), name: str 
         for v in md.modelVariables:
             if v.causality in ("input", "output") and getattr(v, "dimensions", None):
                 raise ValueError(f"{fmu.name}: {v.name} is an FMI 3.0 array; SSP 1.0 connectors are scalars")
-            if v.causality in ("input", "output") and v.type in ("Real", "Float64"):
+            kind = _KIND.get(v.type)
+            if v.causality in ("input", "output") and kind:
                 c = SubElement(conns, _q("ssd", "Connector"), {"name": v.name, "kind": v.causality})
-                SubElement(c, _q("ssc", "Real"), {"unit": v.unit} if v.unit and v.unit != "1" else {})
-                if inst == "ctrl" and v.causality == "output" and (v.name == "theta" or v.name.startswith("theta[")):
-                    thetas.append(v.name)
+                unit = {"unit": v.unit} if kind == "Real" and v.unit and v.unit != "1" else {}
+                SubElement(c, _q("ssc", kind), unit)
+        if values.get(inst):
+            _bind(comp, inst, md, values[inst])
     links = SubElement(system, _q("ssd", "Connections"))
-    for th in thetas:
-        SubElement(links, _q("ssd", "Connection"), {"startElement": "ctrl", "startConnector": th,
-                                                    "endElement": "plant", "endConnector": th})
-    SubElement(links, _q("ssd", "Connection"), {"startElement": "plant", "startConnector": "y",
-                                                "endElement": "ctrl", "endConnector": "y"})
+    for src, dst in connections:
+        (si, _, sv), (di, _, dv) = src.partition("."), dst.partition(".")
+        SubElement(links, _q("ssd", "Connection"), {"startElement": si, "startConnector": sv,
+                                                    "endElement": di, "endConnector": dv})
     t0, t1, h = experiment
     ex = SubElement(root, _q("ssd", "DefaultExperiment"), {"startTime": repr(float(t0)),
                                                           "stopTime": repr(float(t1))})
@@ -79,9 +97,46 @@ def write_ssp(path, controller, plant, experiment=(0.0, 100.0, 1e-4), name: str 
     path.parent.mkdir(parents=True, exist_ok=True)
     with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr("SystemStructure.ssd", xml)
-        for _, fmu in comps:
+        for fmu in sources.values():
             z.write(fmu, f"resources/{fmu.name}")
     return path
+
+
+_KIND = {"Real": "Real", "Float64": "Real", "Integer": "Integer", "Int32": "Integer", "Int64": "Integer",
+         "Boolean": "Boolean", "String": "String"}
+
+
+def _bind(comp, inst: str, md, values: dict):
+    """A component's ParameterBinding: an inline ssv:ParameterSet of its values (libcosim applies it;
+    fmpy's simulate_ssp takes its own parameter_set)."""
+    types = {v.name: _KIND.get(v.type) for v in md.modelVariables}
+    pset = SubElement(SubElement(SubElement(SubElement(comp, _q("ssd", "ParameterBindings")),
+                                            _q("ssd", "ParameterBinding")), _q("ssd", "ParameterValues")),
+                      _q("ssv", "ParameterSet"), {"version": "1.0", "name": f"{inst} parameters"})
+    params = SubElement(pset, _q("ssv", "Parameters"))
+    for var, value in values.items():
+        kind = types.get(var)
+        if kind is None:
+            raise ValueError(f"{inst}.{var}: not a Real, Integer, Boolean or String variable of {md.modelName}")
+        text = (repr(float(value)) if kind == "Real" else str(int(value)) if kind == "Integer" else
+                ("true" if _truth(value) else "false") if kind == "Boolean" else str(value))
+        SubElement(SubElement(params, _q("ssv", "Parameter"), {"name": var}), _q("ssv", kind), {"value": text})
+
+
+def _truth(value) -> bool:
+    return value if isinstance(value, bool) else str(value).strip().lower() in ("1", "true", "1.0")
+
+
+def _values(comp, inst: str) -> dict:
+    """{"inst.name": value} of a component's inline parameter sets."""
+    out = {}
+    for p in comp.findall("ssd:ParameterBindings/ssd:ParameterBinding/ssd:ParameterValues/ssv:ParameterSet/"
+                          "ssv:Parameters/ssv:Parameter", NS):
+        for kind, conv in (("Real", float), ("Integer", int), ("Boolean", _truth), ("String", str)):
+            e = p.find(f"ssv:{kind}", NS)
+            if e is not None and e.get("value") is not None:
+                out[f"{inst}.{p.get('name')}"] = conv(e.get("value"))
+    return out
 
 
 def read_ssp(path, label: str = "SSP") -> dict:
@@ -104,7 +159,7 @@ def read_ssp(path, label: str = "SSP") -> dict:
     system = root.find("ssd:System", NS)
     if system is None:
         raise ArchiveError(f"{label} {path}: SystemStructure.ssd has no ssd:System")
-    fmus = {}
+    fmus, parameters = {}, {}
     for comp in system.findall("ssd:Elements/ssd:Component", NS):
         name, source = comp.get("name"), comp.get("source") or ""
         target = inside(tmp.name, source) if source and not source.startswith("/") else None
@@ -112,6 +167,10 @@ def read_ssp(path, label: str = "SSP") -> dict:
             raise ArchiveError(f"{label} {path}: component {name!r} has source {source!r}, which "
                                "is not a file inside the archive")
         fmus[name] = str(target)
+        try:
+            parameters.update(_values(comp, name))
+        except ValueError as exc:
+            raise ArchiveError(f"{label} {path}: component {name!r}: a parameter value ({exc})") from None
     conns = []
     for c in system.findall("ssd:Connections/ssd:Connection", NS):
         if c.get("startElement") is None or c.get("endElement") is None:
@@ -126,4 +185,16 @@ def read_ssp(path, label: str = "SSP") -> dict:
         fs = ex.find(".//osp:FixedStepAlgorithm", NS)
         if fs is not None and fs.get("baseStepSize"):
             h = float(fs.get("baseStepSize"))
-    return {"fmus": fmus, "connections": conns, "parameters": {}, "experiment": (t0, t1, h), "tmp": tmp}
+    return {"fmus": fmus, "connections": conns, "parameters": parameters, "experiment": (t0, t1, h), "tmp": tmp}
+
+
+def fmpy_parameter_set(parameters: dict):
+    """fmpy's ParameterSet of {"inst.name": value} (its simulate_ssp ignores the SSD's bindings)."""
+    from fmpy.ssp.ssd import Parameter, ParameterSet
+
+    pset = ParameterSet(name="parameters")
+    for ref, value in parameters.items():
+        p = Parameter(name=ref)
+        p.value = value
+        pset.parameters.append(p)
+    return pset

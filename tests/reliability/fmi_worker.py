@@ -128,13 +128,14 @@ def master(spec: dict) -> dict:
 
     from fmu_build.host.loops import controller_plant, from_ssp
     from fmu_build.host.ssp import write_ssp
+    from fmu_build.host.wiring import loop_connections
 
     C, P, kind = spec["controller"], spec["plant"], spec["kind"]
     try:
         if kind == "run":
             controller_plant(C, P, spec.get("parameters"), spec.get("order", "jacobi")).run(spec["t_end"], spec["step"])
         elif kind == "ssp_missing_fmu":
-            full = write_ssp(os.path.join(spec["tmp"], "full.ssp"), C, P)
+            full = write_ssp(os.path.join(spec["tmp"], "full.ssp"), {"ctrl": C, "plant": P}, loop_connections(C))
             bad = os.path.join(spec["tmp"], "missing.ssp")
             with zipfile.ZipFile(full) as z, zipfile.ZipFile(bad, "w") as out:
                 for n in z.namelist():

@@ -250,11 +250,12 @@ def _check_api(case):
 def _check_cosim_cli(case, fmus, env, tmp) -> list:
     """`ptes cosim` loads FMUs, so it runs as a real process (an fmi2Fatal must not hit pytest)."""
     from fmu_build.host.ssp import write_ssp
+    from fmu_build.host.wiring import loop_connections
     import zipfile
 
     missing = tmp / "missing.ssp"
     if "{MISSING_SSP}" in case.cli:
-        full = write_ssp(tmp / "full.ssp", fmus[C][0], fmus[P][0])
+        full = write_ssp(tmp / "full.ssp", {"ctrl": fmus[C][0], "plant": fmus[P][0]}, loop_connections(fmus[C][0]))
         with zipfile.ZipFile(full) as z, zipfile.ZipFile(missing, "w") as out:
             for n in z.namelist():
                 if "DelayedQuadraticMap" not in n:
