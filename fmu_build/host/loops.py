@@ -6,7 +6,7 @@ import numpy as np
 
 from blocks.result import Result
 
-from fmu_build.host.master import CoSimError, CoSimulation
+from fmu_build.host.master import CoSimulation
 
 
 def controller_plant(controller, plant, parameters=None, order="jacobi") -> CoSimulation:

@@ -32,10 +32,10 @@ sequence receives the outputs of the earlier ones at t_{k+1}. Rows record the
 outputs at t_k, inputs as received for the step before. The loop delay this adds,
 and the controller parameter ``master_order`` that removes it: docs/theory.md section 11.
 
-Errors: unknown instances or variables, connections that are not
-output -> input, inputs connected twice and inputs left unconnected raise
-``CoSimError`` before anything is instantiated; a failing FMI call raises
-``CoSimError`` with the FMU's own log messages.
+Errors: unknown instances or variables, connections that are not output -> input
+or whose types or sizes differ, inputs connected twice and inputs left unconnected
+(a parameter value for an input makes it a constant) raise ``CoSimError`` before
+anything is instantiated; a failing FMI call raises ``CoSimError`` with the FMU's log.
 
 Divergence: an output read at a communication point that is not finite stops the
 run there with ``CoSimDiverged`` (a CoSimError and a blocks DivergenceError), naming

@@ -90,9 +90,9 @@ def system(controller=None, plant=None, fmus=None, connections=None) -> tuple:
     if connections:
         return named, list(connections)
     if set(named) != {"ctrl", "plant"} or fmus:
-        raise CoSimError(f"connect the instances {sorted(named)} with --connect FROM=TO (repeatable, e.g. "
-                         "--connect ctrl.theta=plant.lambda_cmd); only --controller with --plant have "
-                         "default connections")
+        raise CoSimError(f"give --controller F.fmu and --plant F.fmu (they have default connections), or "
+                         f"connect the instances {sorted(named)} with --connect FROM=TO (repeatable, e.g. "
+                         "--connect ctrl.theta=plant.lambda_cmd)")
     md = read_description("--plant", plant)
     ins = [v.name for v in md.modelVariables if v.causality == "input"]
     outs = [v.name for v in md.modelVariables if v.causality == "output"]

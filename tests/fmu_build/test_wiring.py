@@ -241,3 +241,14 @@ def test_an_array_size_mismatch_is_named(c_fmu3_dir, tmp_path, capsys):
                  "--connect", "plant.y=ctrl.y", "--out", str(out), "--quiet"]) == 2
     assert "ctrl.theta has 2 values but plant.theta has 1" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_ptes_ssp_refuses_two_fmus_of_one_file_name(wired, tmp_path, capsys):
+    other = tmp_path / "other"
+    other.mkdir()
+    shutil.copy(wired / "PowerPlant.fmu", other / "PTESController.fmu")      # another file, the same name
+    out = tmp_path / "loop.ssp"
+    assert main(["ssp", "--controller", str(wired / "PTESController.fmu"), "--plant", str(other / "PTESController.fmu"),
+                 "--out", str(out), "--quiet"] + RENAMED) == 2
+    assert "have the same file name; an SSP keeps one resources/PTESController.fmu" in capsys.readouterr().err
+    assert not out.exists()
