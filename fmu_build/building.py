@@ -101,6 +101,7 @@ def _references(specs, fmus: dict, paths: list, ref_input=None) -> list:
 def _ssps(specs, fmus: dict, out: Path, log) -> list:
     """The SSP archive of each system whose controller and plant were both built."""
     from fmu_build.host.ssp import write_ssp
+    from fmu_build.host.wiring import loop_connections
 
     systems: dict = {}
     for s in specs:
@@ -109,7 +110,8 @@ def _ssps(specs, fmus: dict, out: Path, log) -> list:
     paths = []
     for system, roles in systems.items():
         if {"controller", "plant"} <= set(roles):
-            p = write_ssp(out / f"{system}.ssp", fmus[roles["controller"]], fmus[roles["plant"]], name=system)
+            ctrl, plant = fmus[roles["controller"]], fmus[roles["plant"]]
+            p = write_ssp(out / f"{system}.ssp", {"ctrl": ctrl, "plant": plant}, loop_connections(ctrl), name=system)
             log(f"built {p}")
             paths.append(p)
     return paths
