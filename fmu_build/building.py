@@ -47,10 +47,11 @@ def build(specs: list, target: str = "python", out="dist/fmu", with_ref: bool = 
     target's."""
     _check_target(target)
     out = Path(out)
-    structures = [analyse(s) for s in specs]
     if target == "c":
         targets = as_targets(platforms, fmi)
-        check_toolchains(targets)
+        check_toolchains(targets)                  # a missing compiler: before any work
+    structures = [analyse(s) for s in specs]
+    if target == "c":
         units = [generate(s, fmi, st) for s, st in zip(specs, structures)]   # outside the C subset: fails here
         paths = [write_c_fmu(s, token, files, out, targets, fmi=fmi) for s, (token, files, _) in zip(specs, units)]
     else:

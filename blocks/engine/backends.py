@@ -8,7 +8,9 @@
 The default (``backend=None``) is "c" when a compiler is found, else "numba"
 when numba is installed; with neither, ``BackendUnavailable`` says how to get
 each. The C compiler is the first found of: $CC (a command, e.g. ``ccache gcc``),
-cc, gcc, clang, and ``python -m ziglang cc`` when the ziglang package is installed.
+cc, gcc, clang, and ``python -m ziglang cc`` when the ziglang package is installed. This is
+the one compiler search of the project: the C FMUs' native builds use it too
+(``fmu_build.cgen.toolchain``), and their cross builds use ``zig_command``.
 """
 from __future__ import annotations
 
@@ -22,7 +24,7 @@ from functools import lru_cache
 BACKENDS = ("c", "numba", "python")
 #: how to get each backend (the wording of the errors)
 GET_C = ("a C compiler: Debian/Ubuntu `apt-get install gcc`, macOS `xcode-select --install`, "
-         "or on any platform `pip install ziglang`")
+         "or on any platform zig, the `cross` extra: `pip install 'khv-ptes[cross]'` (or `pip install ziglang`)")
 GET_NUMBA = "numba: `pip install 'khv-ptes[numba]'`"
 
 
@@ -43,7 +45,18 @@ def c_compiler_command() -> tuple[str, ...] | None:
         path = shutil.which(cmd[0])
         if path:
             return (path, *cmd[1:])
+    return zig_command()
+
+
+def zig_command() -> tuple[str, ...] | None:
+    """``zig cc`` of the ziglang package (the `cross` extra), or None when it is not installed."""
     return (sys.executable, "-m", "ziglang", "cc") if _importable("ziglang") else None
+
+
+def is_zig(cmd) -> bool:
+    """Whether a compiler command is zig's (``zig cc``, ``python -m ziglang cc``): its default
+    target is this machine's CPU (``-mcpu=native``) and its default has debug information."""
+    return "ziglang" in cmd or os.path.basename(cmd[0]).split(".")[0] == "zig"
 
 
 def _importable(name: str) -> bool:

@@ -11,7 +11,9 @@ kernels; each is written to a temporary file and renamed, so parallel processes
 never load a half-written library. Flags: -O2 -fno-fast-math -ffp-contract=off
 (no fused multiply-add: the same roundings as numba, measured bit-identical on
 every scenario) and -fno-math-errno (libm results unchanged, only errno is not
-set, as in numba; sqrt becomes one instruction).
+set, as in numba; sqrt becomes one instruction); -g0 (zig cc's default has debug
+information) and, for zig, -mcpu=baseline (its default is this machine's CPU: a
+pythonfmu FMU ships the library, ``fmu_build.runtime.kernel_ship``).
 """
 from __future__ import annotations
 
@@ -26,12 +28,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .backends import GET_C, BackendUnavailable, c_compiler_command
+from .backends import GET_C, BackendUnavailable, c_compiler_command, is_zig
 from .compiler import cache_dir
 
 #: bump when the flags or the kernel's C conventions change (part of the cache key)
 C_ABI = "1:no-errno"
-CFLAGS = ["-std=c99", "-O2", "-fno-math-errno", "-fno-fast-math", "-ffp-contract=off", "-fPIC", "-shared"]
+CFLAGS = ["-std=c99", "-O2", "-g0", "-fno-math-errno", "-fno-fast-math", "-ffp-contract=off", "-fPIC", "-shared"]
 # unused static helpers are by design (the prelude, a helper of a diagram without inputs):
 # clang warns about them, gcc does not
 WARN = ["-pedantic", "-Wall", "-Wextra", "-Werror", "-Wno-unused-function"]
@@ -73,7 +75,7 @@ def source_key(source: str) -> str:
 def build_library(source: str, extra_flags=(), name: str = "ptes_c") -> Path:
     """Compile (or find in the cache) the shared library of ``source``; return its path."""
     cc, ident = compiler()
-    flags = CFLAGS + WARN + list(extra_flags)
+    flags = CFLAGS + (["-mcpu=baseline"] if is_zig(cc) else []) + WARN + list(extra_flags)
     key = hashlib.sha256("\0".join([source_key(source), ident, " ".join(flags), C_ABI]).encode()).hexdigest()[:24]
     folder = cache_dir()
     folder.mkdir(parents=True, exist_ok=True)

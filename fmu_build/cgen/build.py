@@ -34,7 +34,7 @@ from xml.etree.ElementTree import Element, SubElement, tostring
 from blocks.engine.c_types import CTranslationError
 
 from fmu_build.cgen.probing import analyse
-from fmu_build.cgen.toolchain import CBuildError, as_targets, write_binaries
+from fmu_build.cgen.toolchain import CBuildError, as_targets, check_toolchains, write_binaries
 from fmu_build.runtime import builtin, models
 from fmu_build.runtime.description import complete_description
 from fmu_build.runtime.models import ModelError
@@ -191,6 +191,7 @@ def build_c_fmu(model, out_dir, platforms="native", extra_flags=(), log=lambda m
     """
     spec = builtin.get_spec(model) if isinstance(model, str) else model
     targets = as_targets(platforms, fmi)
+    check_toolchains(targets)
     token, files, _ = generate(spec, fmi, structure, log)
     return write_c_fmu(spec, token, files, out_dir, targets, extra_flags, log, fmi)
 

@@ -3,14 +3,21 @@
 Five desktop platforms, each with its FMI 3.0 folder (``binaries/x86_64-linux``) and its
 FMI 2.0 folder (``binaries/linux64``; FMI 2.0 names no aarch64-linux folder, and its darwin64
 binary is universal: the x86_64 and arm64 slices in one fat Mach-O file). ``native`` is the
-host's platform built with the host's ``cc``: fast, and the binary needs the host's C library
-version. Every other platform is cross-compiled with ``zig cc`` (the PyPI package ziglang,
-extra ``cross``) at the minimum OS versions below, or for win64 with Debian's mingw where it
-is installed (faster: zig builds the MinGW C runtime on its first windows build, minutes).
+host's platform built with the host's C compiler, found as the C backend finds it
+(``blocks.engine.backends.c_compiler_command``: $CC, cc, gcc, clang, zig): fast, and the binary
+needs the host's C library version (zig builds it for the platform's minimum below). Every
+other platform is cross-compiled with ``zig cc`` (the PyPI package ziglang, extra ``cross``)
+at the minimum OS versions below, or for win64 with Debian's mingw where it is installed
+(faster: zig builds the MinGW C runtime on its first windows build, minutes).
+
+Every binary is a release build, the same bytes from the same sources (``release_flags``): no
+debug information, no build folder in it (``-ffile-prefix-map``), stripped symbol tables, no
+PE timestamp, a fixed DLL image base, the Mach-O install name ``@rpath/<Model>.dylib``; zig's
+windows-gnu import library and PDB are not kept. Sanitizer or ``-g`` builds (``extra``) keep
+their symbols.
 """
 from __future__ import annotations
 
-import importlib.util
 import os
 import platform as _host
 import shutil
@@ -21,6 +28,8 @@ import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
+
+from blocks.engine.backends import GET_C, c_compiler_command, is_zig, zig_command
 
 CFLAGS = ["-std=c99", "-O2", "-fno-math-errno", "-fno-fast-math", "-ffp-contract=off", "-fvisibility=hidden"]
 WARN = ["-pedantic", "-Wall", "-Wextra", "-Werror"]
@@ -82,28 +91,58 @@ class Target:
 
     @property
     def label(self) -> str:
-        return f"native {self.platform.name}: this host's cc" if self.native else \
-            f"{self.platform.name}: {self.platform.min_os}"
+        return f"native {self.platform.name}" if self.native else f"{self.platform.name}: {self.platform.min_os}"
+
+    def describe(self) -> str:
+        """The label and the compiler, as the build log names them."""
+        cmd = self.compiler()
+        return f"{self.label}, {'zig cc' if is_zig(cmd) else os.path.basename(cmd[0])}"
 
     def compiler(self) -> list:
-        """The compiler command (CBuildError naming what to install when it is missing)."""
+        """The compiler command (CBuildError naming what to install when it is missing). zig
+        always gets the platform's target: its own default is this machine's CPU."""
         if self.native:
-            return ["cc"]
-        cc = self.platform.debian_cc
-        if cc and shutil.which(cc):
-            return [cc]
-        if importlib.util.find_spec("ziglang") is None:
-            raise CBuildError(f"building {self.platform.name} needs zig: {ZIG_HINT}"
-                              + (f", or Debian's {cc}" if cc else ""))
-        return [sys.executable, "-m", "ziglang", "cc", "-target", self.platform.zig_target]
+            cmd = c_compiler_command()
+            if cmd is None:
+                raise CBuildError(f"{self.label} needs a C compiler and none was found ($CC, cc, gcc, clang "
+                                  f"or the ziglang package): install {GET_C}. With the `cross` extra, zig "
+                                  "also builds the other platforms, e.g. `--platforms linux64` (glibc 2.17)")
+        else:
+            cmd = (self.platform.debian_cc,) if self.platform.debian_cc and shutil.which(self.platform.debian_cc) \
+                else zig_command()
+            if cmd is None:
+                raise CBuildError(f"building {self.platform.name} needs zig: {ZIG_HINT}"
+                                  + (f", or Debian's {self.platform.debian_cc}" if self.platform.debian_cc else ""))
+        return [*cmd, "-target", self.platform.zig_target] if is_zig(cmd) else list(cmd)
 
-    def flags(self, extra=()) -> tuple:
-        """(flags before the sources, libraries after them): position-independent code and
-        libm on Linux and macOS; on Windows, libm is in the C runtime and mingw's libgcc is
-        linked statically (no libgcc DLL to ship)."""
+    def flags(self, name: str, source_dirs, extra=()) -> tuple:
+        """(flags before the sources, libraries and linker flags after them) of the library
+        ``name``: position-independent code and libm on Linux and macOS; on Windows, libm is in
+        the C runtime and mingw's libgcc is linked statically (no libgcc DLL to ship). Then
+        ``release_flags``, and ``extra`` last (a ``-g`` there wins over ``-g0``)."""
+        cc = self.compiler()
+        before, after = release_flags(self.platform.system, cc, name, source_dirs, extra)
         if self.platform.system == "windows":
-            return CFLAGS + WARN + list(extra) + ["-shared"], ["-static-libgcc"] if self.compiler()[0] == MINGW else []
-        return CFLAGS + WARN + list(extra) + ["-fPIC", "-shared"], ["-lm"]
+            gnu_ld = not is_zig(cc)
+            return CFLAGS + WARN + before + list(extra) + ["-shared"], (["-static-libgcc"] if gnu_ld else []) + after
+        return CFLAGS + WARN + before + list(extra) + ["-fPIC", "-shared"], ["-lm"] + after
+
+
+def release_flags(system: str, cc, name: str, source_dirs, extra=()) -> tuple:
+    """(compile flags, link flags) that make a library the same bytes wherever it is built:
+    no debug information (zig's default has it) and no build folder (``-ffile-prefix-map``:
+    ``__FILE__``, and debug information that ``extra`` asks for); symbol tables stripped
+    (``-s``) unless ``extra`` asks for debugging (``-g``, sanitizers); the Mach-O install name
+    ``@rpath/NAME`` (not the path it was linked at); GNU ld's PE timestamp left out and its DLL
+    image base fixed (by default it hashes the output path)."""
+    before = ["-g0", *(f"-ffile-prefix-map={d}=." for d in source_dirs)]
+    debug = any(f.startswith(("-g", "-fsanitize")) and f != "-g0" for f in extra)
+    if system == "darwin":
+        return before, [f"-Wl,-install_name,@rpath/{name}"]
+    after = [] if debug else ["-s"]
+    if system == "windows" and not is_zig(cc):
+        after += ["-Wl,--no-insert-timestamp", "-Wl,--disable-auto-image-base"]
+    return before, after
 
 
 def parse_platforms(spec: str, fmi: int = 2) -> list:
@@ -151,15 +190,20 @@ def check_toolchains(targets) -> None:
 
 def compile_library(sources: list, out: Path, target: Target | None = None, extra=()) -> Path:
     """Compile the FMU sources (the .c files; the headers next to them) into one shared library
-    for ``target`` (None: native); ``extra``: more flags, e.g. sanitizers."""
+    for ``target`` (None: native); ``extra``: more flags, e.g. sanitizers. It is linked in a
+    folder of its own and moved to ``out``: what else the linker writes (zig's windows-gnu
+    import library and PDB) stays out of the FMU."""
     target = target or Target(host_platform(), native=True)
-    flags, libs = target.flags(extra)
     cfiles = [str(s) for s in sources if str(s).endswith(".c")]
-    includes = sorted({f"-I{Path(s).parent}" for s in cfiles})
-    cmd = [*target.compiler(), *flags, *includes, "-o", str(out), *cfiles, *libs]
-    res = subprocess.run(cmd, capture_output=True, text=True)
-    if res.returncode != 0:
-        raise CBuildError(f"{target.label}: {' '.join(cmd)} failed:\n{res.stderr[-4000:]}")
+    folders = sorted({str(Path(s).parent) for s in cfiles})
+    flags, libs = target.flags(out.name, folders, extra)
+    with tempfile.TemporaryDirectory(prefix="ptes_link_") as tmp:
+        linked = Path(tmp) / out.name
+        cmd = [*target.compiler(), *flags, *(f"-I{d}" for d in folders), "-o", str(linked), *cfiles, *libs]
+        res = subprocess.run(cmd, capture_output=True, text=True)
+        if res.returncode != 0:
+            raise CBuildError(f"{target.label}: {' '.join(cmd)} failed:\n{res.stderr[-4000:]}")
+        shutil.move(linked, out)
     return out
 
 
@@ -203,6 +247,6 @@ def write_binaries(sources: list, root: Path, model: str, targets: list, fmi: in
             dest = root / "binaries" / folder / f"{model}{group[0].platform.suffix}"
             if len(group) > 1:
                 dest.write_bytes(fat_macho([(Path(tmp) / t.platform.name / dest.name).read_bytes() for t in group]))
-            log(f"{model}: binaries/{folder}/{dest.name} ({'; '.join(t.label for t in group)})")
+            log(f"{model}: binaries/{folder}/{dest.name} ({'; '.join(t.describe() for t in group)})")
             written.append(dest)
     return written

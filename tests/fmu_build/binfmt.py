@@ -13,8 +13,10 @@ def _run(*cmd) -> str:
 
 
 def elf(path: Path) -> dict:
-    """machine, needed libraries, exported symbols, and the GLIBC versions it references."""
+    """machine, needed libraries, exported symbols, the GLIBC versions it references, and the
+    section names."""
     header = _run("readelf", "-h", "-W", str(path))
+    sections = _run("readelf", "-S", "-W", str(path))
     dynamic = _run("readelf", "-d", "-W", str(path))
     syms = _run("readelf", "--dyn-syms", "-W", str(path))
     versions = _run("readelf", "-V", "-W", str(path))
@@ -27,18 +29,24 @@ def elf(path: Path) -> dict:
             "machine": re.search(r"Machine:\s+(.+)", header).group(1).strip(),
             "needed": re.findall(r"\(NEEDED\).*\[(.*)\]", dynamic),
             "exports": sorted(exports),
-            "glibc": sorted({tuple(map(int, v.split("."))) for v in re.findall(r"Name: GLIBC_([\d.]+)", versions)})}
+            "glibc": sorted({tuple(map(int, v.split("."))) for v in re.findall(r"Name: GLIBC_([\d.]+)", versions)}),
+            "sections": re.findall(r"^\s*\[\s*\d+\]\s+(\S+)", sections, re.M)}
 
 
 def pe(path: Path) -> dict:
-    """format, whether it is a DLL, imported DLLs and exported names."""
+    """format, whether it is a DLL, imported DLLs, exported names, the section names and the
+    header's timestamp."""
     text = _run("objdump", "-p", str(path))
+    headers = _run("objdump", "-h", str(path))
+    data = Path(path).read_bytes()
     table = text.split("[Ordinal/Name Pointer] Table", 1)[1].split("\n\n", 1)[0] if "[Ordinal/Name Pointer] Table" in text else ""
     chars = re.search(r"^Characteristics\s+0x([0-9a-f]+)", text, re.M)
     return {"format": re.search(r"file format (\S+)", text).group(1),
             "dll": bool(int(chars.group(1), 16) & 0x2000),
             "imports": re.findall(r"DLL Name: (\S+)", text),
-            "exports": sorted(re.findall(r"^\s*\[\s*\d+\]\s+(\S+)", table, re.M))}
+            "exports": sorted(re.findall(r"^\s*\[\s*\d+\]\s+(\S+)", table, re.M)),
+            "sections": re.findall(r"^\s*\d+\s+(\S+)\s+[0-9a-f]{8}", headers, re.M),
+            "timestamp": struct.unpack_from("<I", data, struct.unpack_from("<I", data, 0x3C)[0] + 8)[0]}
 
 
 CPU = {0x01000007: "x86_64", 0x0100000C: "arm64"}
@@ -47,6 +55,7 @@ LC_LOAD_DYLIB, LC_LOAD_WEAK_DYLIB, LC_REEXPORT_DYLIB = 0xC, 0x80000018, 0x800000
 LC_VERSION_MIN_MACOSX, LC_BUILD_VERSION, PLATFORM_MACOS = 0x24, 0x32, 1
 LC_DYLD_INFO, LC_DYLD_INFO_ONLY, LC_DYLD_EXPORTS_TRIE = 0x22, 0x80000022, 0x80000033
 LC_CODE_SIGNATURE = 0x1D
+LC_ID_DYLIB, LC_SEGMENT_64 = 0xD, 0x19
 
 
 def macho_slices(data: bytes) -> list:
@@ -91,20 +100,25 @@ def _export_trie(data: bytes) -> list:
 
 
 def macho(image: bytes) -> dict:
-    """cpu, file type, minimum macOS (the load command's name and (major, minor)), linked
-    dylibs, exported symbols and whether it carries a code signature, of one thin 64-bit
-    little-endian Mach-O image."""
+    """cpu, file type, minimum macOS (the load command's name and (major, minor)), its install
+    name, linked dylibs, exported symbols, its segments and whether it carries a code
+    signature, of one thin 64-bit little-endian Mach-O image."""
     magic, cputype, _, filetype, ncmds = struct.unpack_from("<IiiII", image)
     if magic != 0xFEEDFACF:
         raise ValueError(f"not a 64-bit Mach-O image (magic {magic:#x})")
     info = {"cpu": CPU.get(cputype, hex(cputype)), "filetype": filetype, "min_os": [], "dylibs": [],
-            "exports": [], "signed": False}
+            "exports": [], "signed": False, "install_name": None, "segments": []}
     p = 32
     for _ in range(ncmds):
         cmd, size = struct.unpack_from("<II", image, p)
         if cmd in (LC_LOAD_DYLIB, LC_LOAD_WEAK_DYLIB, LC_REEXPORT_DYLIB):
             off = struct.unpack_from("<I", image, p + 8)[0]
             info["dylibs"].append(image[p + off:p + size].split(b"\0", 1)[0].decode())
+        elif cmd == LC_ID_DYLIB:
+            off = struct.unpack_from("<I", image, p + 8)[0]
+            info["install_name"] = image[p + off:p + size].split(b"\0", 1)[0].decode()
+        elif cmd == LC_SEGMENT_64:
+            info["segments"].append(image[p + 8:p + 24].rstrip(b"\0").decode())
         elif cmd == LC_VERSION_MIN_MACOSX:
             v = struct.unpack_from("<I", image, p + 8)[0]
             info["min_os"].append(("LC_VERSION_MIN_MACOSX", (v >> 16, (v >> 8) & 0xFF)))

@@ -13,6 +13,8 @@ runs at every 10th step.
 from __future__ import annotations
 
 import importlib.util
+import tempfile
+import zipfile
 
 import numpy as np
 import pytest
@@ -27,6 +29,9 @@ C_RUNTIME = {"libc.so.6", "libm.so.6"}
 WINDOWS_RUNTIME = {"KERNEL32.dll", "msvcrt.dll"}     # the system and the C runtime (libm is in it)
 MACHO_LINKER_SYMBOLS = {"__mh_dylib_header", "___dso_handle"}   # what zig's Mach-O linker exports itself
 MACOS_MINIMUM = {"x86_64": ("LC_VERSION_MIN_MACOSX", (10, 13)), "arm64": ("LC_BUILD_VERSION", (11, 0))}
+EPOCH = "1700000000"
+#: what the build folders' paths contain (the temporary folders of fmu_build.cgen.build and toolchain)
+BUILD_PATHS = (b"ptes_cfmu_", b"ptes_slices_", b"ptes_link_", tempfile.gettempdir().encode() + b"/")
 
 pytestmark = pytest.mark.skipif(importlib.util.find_spec("ziglang") is None,
                                 reason="the cross builds need zig: pip install 'khv-ptes[cross]'")
@@ -34,12 +39,19 @@ pytestmark = pytest.mark.skipif(importlib.util.find_spec("ziglang") is None,
 
 @pytest.fixture(scope="module")
 def cross(tmp_path_factory):
-    """(FMI version, model) -> the unzipped controller or plant FMU of ``--platforms all``."""
+    """(FMI version, model) -> the unzipped controller or plant FMU of ``--platforms all``
+    (built with SOURCE_DATE_EPOCH = EPOCH; the FMU itself is ``_fmu``)."""
     from fmu_build.cgen.build import build_c_fmu
 
     root = tmp_path_factory.mktemp("cross")
-    return {(fmi, m): unzip(build_c_fmu(m, root / f"fmu{fmi}", platforms="all", fmi=fmi), root / f"{m}{fmi}")
-            for fmi in VERSIONS for m in MODELS}
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("SOURCE_DATE_EPOCH", EPOCH)
+        return {(fmi, m): unzip(build_c_fmu(m, root / f"fmu{fmi}", platforms="all", fmi=fmi), root / f"{m}{fmi}")
+                for fmi in VERSIONS for m in MODELS}
+
+
+def _fmu(cross, fmi, model):
+    return cross[fmi, model].parent / f"fmu{fmi}" / f"{model}.fmu"
 
 
 def _linux(fmi):
@@ -159,6 +171,46 @@ def test_fmi3_darwin_binaries_are_thin_with_the_macos_minimums(cross, functions,
         _macos_slice(binfmt.macho(_binary(cross, 3, model, platform).read_bytes()), cpu, functions[3])
 
 
+@pytest.mark.parametrize("fmi", VERSIONS)
+def test_two_builds_give_the_same_bytes(cross, fmi, tmp_path, monkeypatch):
+    """``--platforms all`` again, from other build folders, with the same SOURCE_DATE_EPOCH:
+    the same FMU, byte for byte (every binary, the model description, the zip entries)."""
+    from fmu_build.cgen.build import build_c_fmu
+
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", EPOCH)
+    model = MODELS[1]
+    again, first = build_c_fmu(model, tmp_path, platforms="all", fmi=fmi), _fmu(cross, fmi, model)
+    with zipfile.ZipFile(again) as z2, zipfile.ZipFile(first) as z1:
+        assert z2.namelist() == z1.namelist()
+        differ = [n for n in z1.namelist() if z1.read(n) != z2.read(n)]
+    assert differ == [] and again.read_bytes() == first.read_bytes(), differ
+
+
+def test_binaries_carry_no_debug_information_and_no_build_folder(cross):
+    """Each binaries/ folder holds the one library (no .pdb, no import library); no binary
+    holds a build folder's path; ELF: no DWARF and no symbol table (stripped: the dynamic
+    symbols stay); PE: no debug sections, no timestamp; Mach-O: no __DWARF segment, the
+    install name @rpath/<Model>.dylib."""
+    for (fmi, model), root in cross.items():
+        libs = sorted(f.relative_to(root / "binaries").as_posix() for f in (root / "binaries").rglob("*") if f.is_file())
+        folders = sorted({PLATFORMS[p].folder(fmi) for p in PLATFORMS if PLATFORMS[p].folder(fmi)})
+        suffix = {p.folder(fmi): p.suffix for p in PLATFORMS.values()}
+        assert libs == [f"{f}/{model}{suffix[f]}" for f in folders], libs
+        for lib in libs:
+            path, data = root / "binaries" / lib, (root / "binaries" / lib).read_bytes()
+            assert not [p for p in BUILD_PATHS if p in data], (lib, [p for p in BUILD_PATHS if p in data])
+            if lib.endswith(".so"):
+                sections = binfmt.elf(path)["sections"]
+                assert not [n for n in sections if n.startswith(".debug") or n == ".symtab"], (lib, sections)
+            elif lib.endswith(".dll"):
+                info = binfmt.pe(path)
+                assert not [n for n in info["sections"] if n.startswith(".debug")] and info["timestamp"] == 0, info
+            else:
+                for image in binfmt.macho_slices(data):
+                    s = binfmt.macho(image)
+                    assert "__DWARF" not in s["segments"] and s["install_name"] == f"@rpath/{model}.dylib", (lib, s)
+
+
 def _agree(a, b, what):
     assert a.shape == b.shape and a.shape[0] > 1000, (a.shape, b.shape)
     assert np.array_equal(a[:, 0], b[:, 0])
@@ -227,12 +279,13 @@ def test_cli_builds_the_named_platforms(tmp_path):
 
 
 def test_missing_toolchain_is_named(monkeypatch, tmp_path):
+    from blocks.engine import backends
     from fmu_build.cgen import toolchain
     from ptes.cli import main
 
-    monkeypatch.setattr(toolchain.shutil, "which", lambda name: None)
-    real = importlib.util.find_spec
-    monkeypatch.setattr(toolchain.importlib.util, "find_spec", lambda n: None if n == "ziglang" else real(n))
+    monkeypatch.setattr(toolchain.shutil, "which", lambda name, **k: None)
+    real = backends._importable
+    monkeypatch.setattr(backends, "_importable", lambda n: n != "ziglang" and real(n))
     with pytest.raises(toolchain.CBuildError, match=r"x86_64-windows needs zig: pip install 'khv-ptes\[cross\]'"
                        r".*or Debian's x86_64-w64-mingw32-gcc"):
         toolchain.check_toolchains(toolchain.parse_platforms("win64"))
