@@ -83,6 +83,7 @@ class Ctx:
     calls = Counter()
     statuses = Counter()
     illegal = Counter()
+    logged = Counter()   # (status returned, status logged, category) of every message of a call
     known = Counter()
     skipped = 0
     kind = "python"      # "c": a standalone C FMU (a refusal is fmi2Error and changes no phase)
@@ -155,8 +156,10 @@ class FMIMachine(StateRules, RuleBasedStateMachine):
             CTX.skipped += 1       # a refusal ends the instance's life (fmi2Fatal): 1 in 4 made
             return None
         phase = self.phase
+        n_log = len(self.inst.log)
         out = fn()
         status = out[0] if isinstance(out, tuple) else out
+        self._check_logged(label, status, n_log)
         CTX.calls[label] += 1
         CTX.statuses[(label, STATUS.get(status, str(status)))] += 1
         assert status in STATUS, f"{label}: status {status} is not an fmi2Status"
@@ -178,6 +181,16 @@ class FMIMachine(StateRules, RuleBasedStateMachine):
         elif status == ERROR and legal and CTX.kind != "c":
             self.phase = "error"
         return out
+
+    def _check_logged(self, label, status, since):
+        """Every message of the call is logged with the status it returns, in that status's
+        category (logAll for fmi2OK; a pythonfmu FMU's doStep cannot say fmi2Warning: its warnings
+        come with fmi2OK in logStatusWarning)."""
+        for st_, cat, msg in self.inst.log[since:]:
+            CTX.logged[(STATUS.get(status, str(status)), STATUS.get(st_, str(st_)), cat)] += 1
+            assert st_ == status, f"{label} returned {STATUS.get(status)} but logged {STATUS.get(st_)}: {msg[:300]}"
+            expected = {"logAll", "logStatusWarning"} if status == OK else {f"logStatus{STATUS[status]}"}
+            assert cat in expected, f"{label}: status {STATUS[status]} logged in category {cat!r}: {msg[:300]}"
 
     # --- rules ------------------------------------------------------------------------
     @initialize(how=st.sampled_from(["full"] * 2 + ["small"] * 6 + ["none", "setup", "enter"]),
@@ -399,7 +412,7 @@ class FMIMachine(StateRules, RuleBasedStateMachine):
         assert other is not None
         try:
             assert other.init(0.0) == OK, other.messages()
-            assert other.do_step(0.0, 1e-3) == OK, other.messages()
+            assert other.do_step(0.0, 1e-3) in (OK, WARNING), other.messages()   # 1e-3: coarse
         finally:
             other.free()
         CTX.calls["second instance"] += 1
@@ -461,4 +474,5 @@ def fuzz(spec: dict) -> dict:
             "statuses": {f"{k[0]} -> {k[1]}": v for k, v in sorted(CTX.statuses.items())},
             "illegal": {f"{k[0]} in {k[1]} -> {k[2]}": v for k, v in sorted(CTX.illegal.items())},
             "illegal_skipped": CTX.skipped,
+            "logged": {f"{k[0]} | {k[1]} | {k[2]}": v for k, v in sorted(CTX.logged.items())},
             "known": dict(CTX.known)}

@@ -85,5 +85,7 @@ def test_fuzz_the_c_controller_under_asan_and_ubsan(sanitized, tmp_path):
     assert not res["failure"], res["failure"]
     assert res["sequences"] >= EXAMPLES and res["good_steps"] > 0
     assert "AddressSanitizer" not in proc.stderr
+    assert res["logged"], "no message was logged"     # each logged with its call's status (fmi_fuzz)
+    print("\nstatus returned | status logged | category: count\n" + "\n".join(f"  {k}: {v}" for k, v in res["logged"].items()))
     print(f"\nC FMU (FMI {fmi}.0) fuzzing under ASan+UBSan: {res['sequences']} sequences, {res['calls']} calls, "
           f"{res['good_steps']} accepted doSteps, {res['seconds']:.1f} s, 0 sanitizer reports")

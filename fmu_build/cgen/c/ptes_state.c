@@ -64,8 +64,8 @@ static const char *check_state(const unsigned char *d, size_t size, PtesScalars 
     int k;
     if (size < HEAD + sizeof(PtesScalars) || memcmp(d, MAGIC, 16) != 0) return "not a state of a khv-ptes C FMU";
     uint64_t sum;
-    memcpy(token, d + 16, TOKEN_LEN);
-    if (strcmp(token, PTES_INSTANTIATION_TOKEN) != 0) return "the state belongs to another model or build";
+    strncpy(token, PTES_INSTANTIATION_TOKEN, TOKEN_LEN - 1);       /* zero-padded, as written */
+    if (memcmp(token, d + 16, TOKEN_LEN) != 0) return "the state belongs to another model or build";
     memcpy(&sum, d + 16 + TOKEN_LEN, 8);
     if (sum != checksum(d + HEAD, size - HEAD)) return "the checksum does not match: corrupt or truncated";
     memcpy(s, d + HEAD, sizeof(PtesScalars));
