@@ -132,3 +132,34 @@ def test_a_byte_flipped_or_truncated_state_is_refused_and_the_instance_stays_usa
         assert i.do_step(0.02, 1e-3) in (OK, WARNING)
     finally:
         i.free()
+
+
+def test_an_own_plants_declared_bounds_are_checked_by_its_c_fmu(tmp_path):
+    """BowlPlant declares D "> 0" but no translated checks: its C FMU refuses D = 0 and D = -1 at
+    exit from initialization (fmi3Error, the bound named), not "out of memory" or a run without
+    the delay."""
+    import importlib.util
+    from pathlib import Path
+
+    from fmu_build.building import own_spec
+    from fmu_build.cgen.build import build_c_fmu
+
+    src = Path(__file__).resolve().parents[2] / "docs" / "examples" / "bowl_plant.py"
+    mod_spec = importlib.util.spec_from_file_location("bowl_plant_rules", src)
+    mod = importlib.util.module_from_spec(mod_spec)
+    mod_spec.loader.exec_module(mod)
+    fmu = build_c_fmu(own_spec(mod.bowl_plant, "BowlRules", mod.BowlPlant), tmp_path, fmi=3)
+    lib = FMULib3(fmu)
+    for D, text in ((0.0, "invalid parameter: D = 0.0 must be > 0 (its declared bounds)"),
+                    (-1.0, "invalid parameter: D = -1.0 must be > 0 (its declared bounds)")):
+        i = lib.instantiate("own")
+        try:
+            assert i.init(0.0, reals={"D": D}) == ERROR
+            assert text in i.log[-1][2] and i.log[-1][0] == ERROR
+        finally:
+            i.free()
+    i = lib.instantiate("own")
+    try:
+        assert i.init(0.0, reals={"D": 0.5}) == OK and i.do_step(0.0, 1e-3) == OK
+    finally:
+        i.free()
