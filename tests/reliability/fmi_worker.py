@@ -2,6 +2,7 @@
 
     python fmi_worker.py catalogue '<json spec>'   -> one JSON line: what the FMU did
     python fmi_worker.py fuzz '<json spec>'        -> hypothesis stateful fuzzing (fmi_fuzz.py)
+    python fmi_worker.py flips '<json spec>'       -> byte-flipped and truncated states (fmi_flips.py)
 
 The process prints its result as one JSON line starting with ``RESULT `` and then
 frees what it holds; it ends with ``os._exit`` so that the exit status says whether
@@ -160,6 +161,9 @@ def main(argv):
         print("RESULT " + json.dumps(master(json.loads(arg))), flush=True)
     elif mode == "fatals":
         print("RESULT " + json.dumps(fatals(json.loads(arg))), flush=True)
+    elif mode == "flips":
+        from fmi_flips import flips
+        print("RESULT " + json.dumps(flips(json.loads(arg))), flush=True)
     elif mode == "fuzz":
         from fmi_fuzz import fuzz
         print("RESULT " + json.dumps(fuzz(json.loads(arg))), flush=True)

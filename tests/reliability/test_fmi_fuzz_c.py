@@ -5,7 +5,8 @@ report the Python interpreter's own allocations at exit). Zero sanitizer reports
 
 The reference model is the pythonfmu one adapted to the C FMU (``kind`` "c"): a refusal is
 fmi2Error and leaves the instance in its state; a non-finite input is refused with fmi2Discard;
-D = 0 is structural in the C controller.
+D = 0 is structural in the C controller. The same sanitized build also loads byte-flipped and
+truncated states (fmi_flips.py).
 PTES_FUZZ_C_EXAMPLES overrides the number of examples (default 300, a few seconds).
 """
 from __future__ import annotations
@@ -89,3 +90,21 @@ def test_fuzz_the_c_controller_under_asan_and_ubsan(sanitized, tmp_path):
     print("\nstatus returned | status logged | category: count\n" + "\n".join(f"  {k}: {v}" for k, v in res["logged"].items()))
     print(f"\nC FMU (FMI {fmi}.0) fuzzing under ASan+UBSan: {res['sequences']} sequences, {res['calls']} calls, "
           f"{res['good_steps']} accepted doSteps, {res['seconds']:.1f} s, 0 sanitizer reports")
+
+
+def test_byte_flipped_and_truncated_states_under_asan_and_ubsan(sanitized):
+    """Each flipped (the 600 bytes of the header and scalars, 400 across the payload) or truncated
+    state is refused with an error, no sanitizer report, and the instance goes on normally."""
+    fmi, fmu, unzip, env = sanitized
+    spec = {"fmu": fmu, "unzip": unzip, "fmi": fmi, "reals": {"D": 0.5, "T_star": 4.0}, "head": 600,
+            "sample": 400}
+    proc = subprocess.run([sys.executable, str(WORKER), "flips", json.dumps(spec)], capture_output=True,
+                          text=True, env=env, timeout=300)
+    reports = [ln for ln in proc.stderr.splitlines() if any(r in ln for r in REPORTS)]
+    assert not reports, "sanitizer reports:\n" + proc.stderr[-6000:]
+    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")]
+    assert proc.returncode == 0 and lines, f"worker exited with {proc.returncode}\n{proc.stderr[-4000:]}"
+    res = json.loads(lines[-1][7:])
+    assert res["accepted"] == [] and res["refused"] == res["cases"] and res["statuses"] == [res["error"]]
+    assert res["outputs_unchanged"] and res["good_restored"] and res["step_after"] in (0, 1)
+    print(f"\nC FMU (FMI {fmi}.0): {res['cases']} damaged states of {res['size']} bytes refused, 0 sanitizer reports")

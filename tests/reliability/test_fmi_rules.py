@@ -6,7 +6,8 @@ a coarse communication step (warned once, the step goes on), a byte-flipped or t
 The C FMUs say fmi2Error/fmi3Error where pythonfmu 0.7.0 can only say fmi2Discard (its doStep
 returns OK or Discard); the messages are the same text. Each message is logged with the status
 that its call returns. The byte flips: every byte of the first 512 (magic, token, checksum,
-scalars) and 256 bytes spread over the payload of the plant's state (D = 0.5 s: ~80 KB), to stay fast.
+scalars) and 256 bytes spread over the payload of a state with D = 0.5 s, to stay fast (the C
+FMUs of both versions again under ASan and UBSan: test_fmi_fuzz_c).
 """
 from __future__ import annotations
 
@@ -27,8 +28,7 @@ def builds(tmp_path_factory):
 
     root = tmp_path_factory.mktemp("rules")
     out = {"c2": build_c_fmu("PTESController", root / "c2", fmi=2), "c3": build_c_fmu("PTESController", root / "c3", fmi=3),
-           "plant2": build_c_fmu("DelayedQuadraticMap", root / "p2", fmi=2),
-           "plant3": build_c_fmu("DelayedQuadraticMap", root / "p3", fmi=3)}
+           "plant2": build_c_fmu("DelayedQuadraticMap", root / "p2", fmi=2)}
     build_all(root / "py", "python", names=["PTESController"], ssp=False, log=lambda m: None)
     out["python"] = root / "py" / "PTESController.fmu"
     return out
@@ -95,7 +95,7 @@ def _flips(n: int) -> list:
     return head + [512 + k * (n - 513) // 255 for k in range(256)] if n > 1024 else list(range(n))
 
 
-@pytest.mark.parametrize("kind", ["plant2", "plant3", "python"])
+@pytest.mark.parametrize("kind", ["plant2", "python"])   # both C versions under ASan: test_fmi_fuzz_c
 def test_a_byte_flipped_or_truncated_state_is_refused_and_the_instance_stays_usable(builds, kind):
     lib = _lib(builds, kind)
     i = lib.instantiate("flip")
