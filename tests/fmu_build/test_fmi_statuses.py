@@ -85,6 +85,7 @@ def test_forbidden_call_is_refused_logged_and_the_instance_frees(kind, controlle
         assert e.value.status == REFUSED[kind], c.text()   # pythonfmu: every refusal is fmi2Fatal
         c.f.fatal = True                                 # freed below: close() leaves it alone
         assert needle in c.text()
+        assert [m[0] for m in c.messages if needle in m[1]][0] == REFUSED[kind]   # logged as returned
         c.slave.freeInstance()
     finally:
         c.close()
@@ -100,7 +101,7 @@ def test_do_step_after_terminate_is_refused_and_outputs_stay_readable(kind, cont
             c.slave.doStep(H, H)
         # pythonfmu's doStep can only say fmi2Discard; the C FMU says fmi2Error (a call out of sequence)
         assert e.value.status == {"python": 2, "c": 3}[kind] and "doStep after fmi2Terminate" in c.text()
-        assert kind == "python" or c.messages[-1][0] == e.value.status    # the C FMU logs what it returns
+        assert c.messages[-1][0] == e.value.status       # each FMU logs with the status it returns
         assert c.get("theta_hat", "Gamma") == before      # reading is allowed when terminated
     finally:
         c.close()

@@ -19,11 +19,12 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 if HERE not in sys.path:
     sys.path.insert(0, HERE)
 
-from fmi_harness import ERROR, FATAL, OK, STATUS, FMULib  # noqa: E402
+from fmi_harness import DISCARD, FATAL, OK, STATUS, WARNING, FMULib  # noqa: E402
 
 
 def _errors(inst, since):
-    return [m for st, _, m in inst.log[since:] if st >= ERROR]
+    """The refusals logged (discard, error or fatal: each with the status of its call)."""
+    return [m for st, _, m in inst.log[since:] if st >= DISCARD]
 
 
 def catalogue(spec: dict) -> dict:
@@ -66,7 +67,7 @@ def catalogue(spec: dict) -> dict:
         if kind in ("input", "step"):
             for _ in range(spec.get("steps", 2)):
                 inst.set_real([lib.vr[inp]], [1.0])
-                assert inst.do_step(t, h) == OK, inst.messages()
+                assert inst.do_step(t, h) in (OK, WARNING), inst.messages()    # 1e-3: a coarse step
                 t += h
             outs = [v.valueReference for v in lib.md.modelVariables if v.causality == "output"]
             before = inst.get_real(outs)

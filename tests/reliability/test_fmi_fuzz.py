@@ -67,6 +67,9 @@ def test_fuzz_call_sequences(fmu_unzipped, fmu_libs, worker_env, tmp_path):
           f"{sum(sum(r['illegal'].values()) for r in results.values())} forbidden calls made (none "
           f"answered fmi2OK but fmi2SetFMUstate of a lost state), {wall:.1f} s wall; "
           f"known deviations: {[r['known'] for r in results.values()]}")
+    for model, r in results.items():              # every message logged with its call's status (fmi_fuzz)
+        print(f"{model}: status returned | status logged | category: count\n"
+              + "\n".join(f"  {k}: {v}" for k, v in r["logged"].items()))
     assert not problems, "\n\n".join(problems)
     assert total >= 1000
 
