@@ -2,7 +2,7 @@
 
     blocks < systems.params < systems.plants < systems.algorithms < systems.studies
            < fmu_build.runtime < fmu_build.cgen < fmu_build.python_build < fmu_build.host
-           < fmu_build (building, doc_tables) < ptes
+           < fmu_build (building) < ptes
 
 A module may import only from its own layer or lower ones (``systems`` and ``fmu_build``
 themselves, the packages' ``__init__``, sit with their top-level modules)."""

@@ -1,10 +1,11 @@
 """The generated part of docs/parameters.md: scenario parameters and FMU variables.
 
-    python -m fmu_build.doc_tables            # check: exit 1 and a diff when the page is stale
-    python -m fmu_build.doc_tables --write    # regenerate the page's generated block
+    python tools/doc_tables.py            # check: exit 1 and a diff when the page is stale
+    python tools/doc_tables.py --write    # regenerate the page's generated block (make doc-tables)
 
 Both tables come from the parameter declarations (systems.params.declare) through the
 same code that builds the FMUs (fmu_build.runtime.models, builtin), so they cannot drift apart.
+A development tool of the checkout (it writes docs/): it is not part of the installed package.
 """
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 
     print(scenario_tables())        # one table per parameter set used by a scenario
 
-The FMU variable tables are added by fmu_build.doc_tables, which writes the page.
+The FMU variable tables are added by tools/doc_tables.py, which writes the page.
 """
 from __future__ import annotations
 

@@ -1,16 +1,23 @@
 """docs/parameters.md is generated from the parameter declarations and matches them."""
 from __future__ import annotations
 
-from fmu_build import doc_tables
+import importlib.util
+from pathlib import Path
+
 from fmu_build.runtime import builtin
 from systems.params.declare import declared
 from systems.params.loops import ScalarKHVLoop
 from systems.params.scalar import MapPlant, ScalarKHV
 
+TOOL = Path(__file__).resolve().parents[2] / "tools" / "doc_tables.py"
+_spec = importlib.util.spec_from_file_location("doc_tables", TOOL)
+doc_tables = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(doc_tables)
+
 
 def test_parameter_page_is_current():
     page = doc_tables.PAGE.read_text()
-    assert doc_tables.splice(page) == page, "docs/parameters.md is stale: python -m fmu_build.doc_tables --write"
+    assert doc_tables.splice(page) == page, "docs/parameters.md is stale: python tools/doc_tables.py --write"
 
 
 def test_fmu_variables_come_from_the_declarations():
