@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml
 # Debian packages: system-packages.txt lists each with what it is for (one a line: add new
 # ones there); .ci/system-packages installs the missing ones as root with apt-get, saying
 # which and why, else names them
-.PHONY: demo test bench debs debs-demo
+.PHONY: demo test bench debs debs-demo dist doc-tables
 debs-demo:
 	@sh .ci/system-packages demo
 debs:
@@ -31,3 +31,11 @@ test: debs $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_engine.py
+
+# the release: the sdist (the whole checkout) and the wheel built from it, in dist/
+dist: $(STAMP)
+	$(BIN)/python -m build --outdir dist .
+
+# regenerate the generated tables of docs/parameters.md (a test checks they are current)
+doc-tables: $(STAMP)
+	$(BIN)/python tools/doc_tables.py --write
