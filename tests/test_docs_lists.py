@@ -1,5 +1,6 @@
 """The lists in the docs are complete: every scenario and every command in docs/cli.md, every
-system package (system-packages.txt) in the README's table, with its reason."""
+system package (system-packages.txt) in the README's table, with its reason, every extra of
+pyproject.toml in the installation tables; the README stays short."""
 from __future__ import annotations
 
 import re
@@ -45,3 +46,25 @@ def test_readme_tables_the_system_packages():
     start = lines.index("| Debian package | for | why |") + 2          # after the header and the rule
     end = next(k for k in range(start, len(lines)) if not lines[k].startswith("|"))
     assert [row.replace("`", "") for row in lines[start:end]] == listed
+
+
+def _extras() -> list[str]:
+    text = (ROOT / "pyproject.toml").read_text()
+    block = text.split("[project.optional-dependencies]", 1)[1].split("\n[", 1)[0]
+    return re.findall(r"^(\w+) = \[", block, re.M)
+
+
+def test_the_installation_tables_name_every_extra():
+    extras = _extras()
+    assert {"numba", "cross", "dask", "test"} <= set(extras)
+    readme = (ROOT / "README.md").read_text()
+    install = (ROOT / "docs" / "install.md").read_text()
+    for extra in extras:
+        assert f"| `{extra}` |" in install, f"docs/install.md's extras table lacks {extra}"
+        if extra != "test":                                   # the checkout's, not a user's
+            assert f"| `{extra}` |" in readme, f"the README's extras table lacks {extra}"
+
+
+def test_the_readme_stays_under_12_kb():
+    size = len((ROOT / "README.md").read_bytes())
+    assert size < 12_000, f"README.md is {size} bytes: move detail into docs/"
