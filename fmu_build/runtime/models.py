@@ -27,6 +27,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from blocks.suggest import did_you_mean
+
 from systems.params.checking import check_values
 from systems.params.declare import choice, declared, param
 from systems.params.rules import step_checks
@@ -131,6 +133,7 @@ class Built:
     feedthrough: bool              # does an output depend on an input at the same instant?
     delay_only: bool = False       # does every input feed nothing but transport delays?
     sample_lag: bool = False       # is each input sample used one communication step late?
+    params: object = None          # the parameter set it was built from (its class names the comm_checks)
 
 
 @dataclass
@@ -237,8 +240,8 @@ def split_settings(model: Model, settings: dict) -> tuple:
     by_name = {d.name: d for d in every + options}
     unknown = [k for k in settings if k not in by_name]
     if unknown:
-        raise ModelError(f"--set {unknown[0]}: {model.name} has no parameter {unknown[0]!r}; its parameters: "
-                         f"{', '.join(sorted(by_name))}")
+        raise ModelError(f"--set {unknown[0]}: {model.name} has no parameter {unknown[0]!r}"
+                         f"{did_you_mean(unknown[0], by_name)}; its parameters: {', '.join(sorted(by_name))}")
     fmu = {d.name for d in own}
     opt = {d.name for d in options}
     pick = lambda keep: {k: coerce(by_name[k], v) for k, v in settings.items() if keep(k)}
@@ -280,6 +283,7 @@ def spec_of(model: Model, settings: dict | None = None, feedthrough: bool | None
         opts = FMUOptions(vals["dt"], str(vals["input_mode"]))
         dt = q.check_dt(opts.dt) if hasattr(q, "check_dt") else opts.dt
         built = built_of(diagram_of(model, q), dt, opts.input_mode)
+        built.params = q
         if late:
             built.sample_lag = SAMPLE_LAG[ControllerOptions(str(vals["master_order"])).master_order]
         return built
