@@ -27,7 +27,7 @@ Y0 = -14.6        # the paper's map at theta0 = -5: where the measured y starts
 class FilteredKHV(ScalarKHV):
     tau_y: float = param(0.01, unit="s", fmu="controller", bounds="> 0",
                          doc="time constant of the filter on the measured y")
-    fmu_values = Values(derived.khv_scalar_values, 6)
+    fmu_values = Values(derived.khv_scalar_values, derived.KHV_SCALAR_VALUES)
 
     def __post_init__(self):
         super().__post_init__()

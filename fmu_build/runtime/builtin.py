@@ -82,7 +82,7 @@ def _models() -> dict:
     out = [
         Model("PTESController", "KHV prescribed-time Newton extremum seeking controller, scalar, map delay D "
               "(Espitia, Poveda, Krstic); input y, output theta = theta_hat + S_D",
-              _khv, ScalarKHV, "controller", ports=_OUT, values=Values(fv.khv_scalar_values, 6),
+              _khv, ScalarKHV, "controller", ports=_OUT, values=Values(fv.khv_scalar_values, fv.KHV_SCALAR_VALUES),
               ssp="KHVClosedLoop"),
         Model("ExpNewtonController", "Exponential delay-compensated Newton extremum seeking controller "
               "(Oliveira, Krstic, Tsubakino 2017), the paper's baseline; same ports as PTESController",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from xml.etree.ElementTree import Element, SubElement
 
-UNITS = {"s": {"s": 1}, "rad/s": {"rad": 1, "s": -1}, "1/s": {"s": -1}, "1": {}}
+UNITS = {"s": {"s": 1}, "rad/s": {"rad": 1, "s": -1}, "rad": {"rad": 1}, "1/s": {"s": -1}, "1": {}}
 
 
 def complete_description(root, spec, names: list):

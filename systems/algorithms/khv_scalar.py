@@ -25,14 +25,21 @@ from systems.params.scalar import ScalarKHV
 from systems.params.maps import ScalarMap
 from systems.plants.maps import paper_plant
 from systems.params.practice import bounds_of_theta_hat
+from systems.params.plant_gains import scalar_demodulation_of, washout_of
 from systems.algorithms.wiring import khv_diagram, loop_with_plant, needs_map
 
 
 def khv_controller(p: ScalarKHV) -> Diagram:
-    """Controller subsystem: input y; outputs theta, theta_hat, z, Gamma, H_hat."""
-    return khv_diagram("khv", Dither(p.a, p.omega, D=p.D, t_start=p.start_delay), T=p.T, D=p.D,
+    """Controller subsystem: input y; outputs theta, theta_hat, z, Gamma, H_hat.
+
+    p.washout > 0 puts a washout on y; p.G1_*, p.G2_* (and the washout's own response) correct
+    M and N (plant-aware demodulation, docs/theory.md section 12); the defaults build the
+    paper's diagram."""
+    dither = Dither(p.a, p.omega, D=p.D, t_start=p.start_delay, demodulation=scalar_demodulation_of(p))
+    return khv_diagram("khv", dither, T=p.T, D=p.D,
                        zeta0=p.zeta0, xi0=p.xi0, theta0=p.theta0, z0=p.z0, Gamma0=p.Gamma0,
-                       H_hat0=p.H_hat0, start_delay=p.start_delay, theta_bounds=bounds_of_theta_hat(p))
+                       H_hat0=p.H_hat0, start_delay=p.start_delay, theta_bounds=bounds_of_theta_hat(p),
+                       washout=washout_of(p))
 
 
 def closed_loop(p: ScalarKHV, plant=None, controller: Diagram | None = None, name: str = "khv_loop") -> Diagram:

@@ -36,9 +36,10 @@ def _shapes(n):
     return ((), ()) if n is None else ((n,), (n, n))
 
 
-def _demodulation_and_actuation(d: Diagram, dither: Dither | None, vec, mat):
+def _demodulation_and_actuation(d: Diagram, dither: Dither | None, vec, mat, washout: Block | None = None):
     """Dither, M y and N y products, theta = theta_hat + S; the input y. dither None: the
-    averaged system, whose inputs are the averages My and Ny themselves, and theta = theta_hat."""
+    averaged system, whose inputs are the averages My and Ny themselves, and theta = theta_hat.
+    washout (a blocks.washout.Washout): y passes it before the products."""
     if dither is None:
         d.add("My", Sum("+", vec))
         d.add("Ny", Sum("+", mat))
@@ -51,7 +52,13 @@ def _demodulation_and_actuation(d: Diagram, dither: Dither | None, vec, mat):
     d.add("My", Product(vec, ()))
     d.add("Ny", Product(mat, ()))
     d.add("theta", Sum("++", vec))
-    d.expose_input("y", ["My.b", "Ny.b"])
+    if washout is None:
+        d.expose_input("y", ["My.b", "Ny.b"])
+    else:
+        d.add("washout", washout)
+        d.expose_input("y", ["washout.u"])
+        d.connect("washout.y", "My.b")
+        d.connect("washout.y", "Ny.b")
     d.connect("dither.M", "My.a")
     d.connect("dither.N", "Ny.a")
     d.connect("theta_hat.y", "theta.u1")
@@ -128,7 +135,8 @@ def _expose_monitors(d: Diagram, H_hat_source: str):
 
 
 def khv_diagram(name: str, dither: Dither | None, *, T: float, D: float, zeta0, xi0, theta0, z0,
-                Gamma0, H_hat0, n=None, start_delay: float = 0.0, theta_bounds=None) -> Diagram:
+                Gamma0, H_hat0, n=None, start_delay: float = 0.0, theta_bounds=None,
+                washout: Block | None = None) -> Diagram:
     """KHV PT-ES controller subsystem: input y; outputs theta, theta_hat, z, Gamma, H_hat.
 
     start_delay > 0: the algorithm starts at t = start_delay (the remedy for a plant
@@ -142,6 +150,8 @@ def khv_diagram(name: str, dither: Dither | None, *, T: float, D: float, zeta0, 
     (systems.algorithms.averaged.averaged_map_khv).
     theta_bounds (lo, hi): theta_hat is a SaturatingIntegrator kept in [lo, hi]
     (actuator bounds with anti-windup, docs/practice.md); None: the paper's Integrator.
+    washout: a high-pass filter on y before the demodulation (blocks.washout.Washout), for a
+    plant with dynamics (docs/theory.md section 12); None: the paper's loop.
     """
     vec, mat = _shapes(n)
     d = Diagram(name)
@@ -160,7 +170,7 @@ def khv_diagram(name: str, dither: Dither | None, *, T: float, D: float, zeta0, 
     d.add("H_hat_filter", HessianFilter(H_hat0))
     d.add("Gamma_filter", GammaFilter(Gamma0))
     d.add("H_hat_2T", TransportDelay(2 * T, mat, history=H_hat0))
-    _demodulation_and_actuation(d, dither, vec, mat)
+    _demodulation_and_actuation(d, dither, vec, mat, washout)
 
     # z-filter
     d.connect(gains["K_T"], "z_filter.K")

@@ -16,6 +16,8 @@ import math
 
 from blocks.gamma_filter import GAMMA_MAX_FACTOR
 
+from systems.params.demodulation import scalar_demodulation
+
 
 def delta_phase_value(s1, s2):
     """The paper's Delta(s1, s2) in (-1, 1] for a finite (s1, s2) != (0, 0) (design.delta_phase)."""
@@ -57,9 +59,14 @@ def khv_T(T_star, D, zeta0_1, zeta0_2, xi0_1, xi0_2):
     return khv_period(T_star, D, dz, phase_constant_value(dz, delta_phase_value(xi0_1, xi0_2)))
 
 
-def khv_scalar_values(T_star, D, omega, zeta0_1, zeta0_2, xi0_1, xi0_2, Gamma0, V):
+#: the number of values khv_scalar_values writes
+KHV_SCALAR_VALUES = 15
+
+
+def khv_scalar_values(T_star, D, omega, zeta0_1, zeta0_2, xi0_1, xi0_2, Gamma0, washout, omega_h, G1_gain,
+                      G1_phase, G2_gain, G2_phase, V):
     """PTESController: T, 2T, H_hat0 = 1/Gamma0, gamma_max, cos/sin(omega D) (the dither's
-    phase advance)."""
+    phase advance), the dither's demodulation vector (9 entries)."""
     T = khv_T(T_star, D, zeta0_1, zeta0_2, xi0_1, xi0_2)
     V[0] = T
     V[1] = 2 * T
@@ -67,6 +74,7 @@ def khv_scalar_values(T_star, D, omega, zeta0_1, zeta0_2, xi0_1, xi0_2, Gamma0, 
     V[3] = GAMMA_MAX_FACTOR * max(1.0, abs(Gamma0))
     V[4] = math.cos(omega * D)
     V[5] = math.sin(omega * D)
+    scalar_demodulation(omega, washout, omega_h, G1_gain, G1_phase, G2_gain, G2_phase, V, 6)
 
 
 def exp_scalar_values(D, omega, V):

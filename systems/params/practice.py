@@ -8,6 +8,8 @@ and the bounds exist once:
     noise: float = noise(fmu="plant"); seed, noise_dt    # measurement noise on y
     D_plant: float | None = d_plant()                    # the plant's own delay
     tau_lag: float = tau_lag()                           # Hammerstein / Wiener lag
+    washout: int = washout(fmu=...); omega_h              # high-pass on y before demodulation
+    G1_gain: float = plant_gain(1, fmu=...); G1_phase ... # the plant's gains for the demodulation
 
 ``coerce_bounds`` and ``coerce_noise`` give them their types and shapes; their values are
 checked by the sets' checks (``systems.params.rules``, ``blocks.saturating_integrator``),
@@ -24,7 +26,8 @@ from blocks.measurement_noise import check_seed
 from blocks.saturating_integrator import actuator_bounds
 
 from systems.params.declare import param
-from systems.params.validate import number
+from systems.params.rules import washout_corner
+from systems.params.validate import number, optional_number
 
 
 def theta_min(kind: str = "real", fmu=()):
@@ -65,6 +68,50 @@ def tau_lag(fmu=()):
     return param(2e-4, unit="s", fmu=fmu, bounds="> 0 (omega tau_lag < 1/sqrt(2) to converge)",
                  doc="time constant of the first-order lag 1/(tau_lag s + 1) of the Hammerstein "
                      "and Wiener plants")
+
+
+def washout(fmu=()):
+    return param(0, fmu=fmu, bounds="0, 1 or 2", structural=True,
+                 doc="order of the washout (high-pass (s/(s + omega_h))^order) on y before demodulation: "
+                     "0 (none, the paper's loop), 1 or 2; needed with plant_aware demodulation of a plant "
+                     "whose gain at 2 omega is small (docs/theory.md section 12)")
+
+
+def omega_h(fmu=()):
+    return param(None, unit="rad/s", fmu=fmu, optional=True, default_doc="omega/3 (lowest dither frequency)",
+                 bounds="> 0 and <= omega/2 (lowest dither frequency)",
+                 doc="corner frequency of the washout (not used when washout = 0)")
+
+
+_AT = {1: "omega (multivariable: omega_i)", 2: "2 omega (multivariable: omega_i + omega_j, the diagonal "
+       "at 2 omega_i)", "d": "|omega_i - omega_j| (the diagonal is not used)"}
+
+
+def plant_gain(at, kind="real", fmu=()):
+    return param(1.0, kind=kind, fmu=fmu, bounds="> 0, finite",
+                 doc=f"gain |G| of the plant's linear part at {_AT[at]}: M and N are divided by it "
+                     "(1: the paper's static map; systems.params.plant_gains computes it)")
+
+
+def plant_phase(at, kind="real", fmu=()):
+    return param(0.0, kind=kind, unit="rad", fmu=fmu, bounds="finite",
+                 doc=f"phase arg G of the plant's linear part at {_AT[at]}: M and N are shifted by it "
+                     "(0: the paper's static map)")
+
+
+def coerce_washout(p, gains=("G1_gain", "G1_phase", "G2_gain", "G2_phase")) -> None:
+    """washout as a number (checked by rules.washout_rule), omega_h (or None) and the named scalar
+    gains as floats."""
+    p.washout = number("washout", p.washout)
+    p.omega_h = optional_number("omega_h", p.omega_h)
+    for name in gains:
+        setattr(p, name, number(name, getattr(p, name)))
+
+
+def derive_washout(p, omega_min: float) -> None:
+    """omega_h, when not given: rules.washout_corner of the lowest dither frequency."""
+    if p.omega_h is None:
+        p.omega_h = washout_corner(omega_min)
 
 
 def coerce_bounds(p, n=None) -> None:

@@ -31,6 +31,8 @@ from systems.params.derived import condition_number, delta_phase_value, khv_boun
 MIN_STEPS_PER_DITHER_PERIOD = 20
 #: 2 pi / omega <= TIME_SCALE_RATIO * (D if D > 0 else T)
 TIME_SCALE_RATIO = 0.1
+#: the washout's corner is at most this fraction of the lowest dither frequency (omega/3 works best, docs/practice.md)
+WASHOUT_RATIO = 0.5
 #: a matrix start (Gamma0, H_hat0) with condition number above this is singular
 MAX_CONDITION = 1e12
 
@@ -94,6 +96,29 @@ def noise_rule(noise, noise_dt):
     """The measurement noise: noise >= 0, noise_dt > 0 (the seed is an integer: coercion)."""
     nonnegative("noise", noise)
     positive("noise_dt", noise_dt)
+
+
+def washout_rule(washout, omega_h, omega_h_given, omega_min):
+    """washout in {0, 1, 2}; omega_h (when given; else omega_min/3) > 0 and <= WASHOUT_RATIO * the
+    lowest dither frequency."""
+    if not (washout == 0 or washout == 1 or washout == 2):
+        fail("washout = {!r} must be 0 (none), 1 or 2 (the order of the high-pass filter)", washout)
+    if omega_h_given:
+        positive("omega_h", omega_h)
+        if omega_h > WASHOUT_RATIO * omega_min:
+            fail("omega_h = {!r} must be well below the dither frequency: omega_h <= {:g} * {:g} = {:.4g} rad/s",
+                 omega_h, WASHOUT_RATIO, omega_min, WASHOUT_RATIO * omega_min)
+
+
+def washout_corner(omega_min):
+    """The default corner of the washout: a third of the lowest dither frequency (docs/practice.md)."""
+    return omega_min / 3.0
+
+
+def plant_response(gain_name, gain, phase_name, phase):
+    """A measured complex gain of the plant: gain > 0 and finite, phase finite."""
+    positive(gain_name, gain)
+    finite(phase_name, phase)
 
 
 # --- the period T and the time scales ---------------------------------------------------------

@@ -118,6 +118,12 @@ class ScalarKHV(PhaseStarts, Checked):
                                    "at their initial values until then)")
     theta_min: float = pp.theta_min(fmu=C)
     theta_max: float = pp.theta_max(fmu=C)
+    washout: int = pp.washout(fmu=C)
+    omega_h: float | None = pp.omega_h(fmu=C)
+    G1_gain: float = pp.plant_gain(1, fmu=C)
+    G1_phase: float = pp.plant_phase(1, fmu=C)
+    G2_gain: float = pp.plant_gain(2, fmu=C)
+    G2_phase: float = pp.plant_phase(2, fmu=C)
 
     checks = (sc.scalar_khv_checks,)
     dt_checks = (sc.scalar_khv_dt,)     # dither=False: the averaged system, which has no dither
@@ -125,11 +131,13 @@ class ScalarKHV(PhaseStarts, Checked):
     def _coerce(self):
         coerce_numbers(self, ("T_star", "D", "a", "omega", "theta0", "z0", "start_delay", "theta_min",
                               "theta_max"), ("Gamma0", "H_hat0", "T"), ("zeta0", "xi0"))
+        pp.coerce_washout(self)
 
     def _derive(self):
         hessian_start(self)
         if self.T is None:
             self.T = choose_T(self.T_star, self.D, self.zeta0, self.xi0)
+        pp.derive_washout(self, self.omega)
 
 
 # --- scalar exponential baseline --------------------------------------------------

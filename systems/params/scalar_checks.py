@@ -14,7 +14,8 @@ from blocks.saturating_integrator import scalar_bounds
 
 from systems.params.derived import alt_factor_value, delta_phase_value, khv_T
 from systems.params.rules import (amplitude, delay_rule, dt_rule, finite, given_period, noise_rule, nonnegative,
-                                  positive, scalar_hessian_start, start_delay_rule, t_star_rule, time_scales)
+                                  plant_response, positive, scalar_hessian_start, start_delay_rule, t_star_rule,
+                                  time_scales, washout_rule)
 
 #: Gamma on [-2T, 0] when neither Gamma0 nor H_hat0 is given (the paper's example)
 GAMMA0_DEFAULT = -0.9
@@ -38,7 +39,8 @@ def newton_start(D, a, omega, Gamma0, Gamma0_given, H_hat0, H_hat0_given):
 
 
 def scalar_khv_checks(T_star, D, a, omega, zeta0, xi0, theta0, z0, Gamma0, Gamma0_given, H_hat0, H_hat0_given,
-                      T, T_given, start_delay, theta_min, theta_max):
+                      T, T_given, start_delay, theta_min, theta_max, washout, omega_h, omega_h_given, G1_gain, G1_phase,
+                      G2_gain, G2_phase):
     finite("T_star", T_star)
     finite("theta0", theta0)
     finite("z0", z0)
@@ -52,6 +54,9 @@ def scalar_khv_checks(T_star, D, a, omega, zeta0, xi0, theta0, z0, Gamma0, Gamma
     else:
         t_star_rule(T_star, D, zeta0, xi0)
     time_scales(omega, D, khv_period(T, T_given, T_star, D, zeta0, xi0))
+    washout_rule(washout, omega_h, omega_h_given, omega)
+    plant_response("G1_gain", G1_gain, "G1_phase", G1_phase)
+    plant_response("G2_gain", G2_gain, "G2_phase", G2_phase)
 
 
 def scalar_khv_dt(dt, dither, omega, D, T, T_given, T_star, zeta0, xi0):

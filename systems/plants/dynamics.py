@@ -2,6 +2,7 @@
 
     hammerstein(sys, ...)     y = G[Q(theta(t - D))]         (the map, then an LTI system G)
     wiener(sys, ...)          y = Q((G theta)(t - D))        (an LTI system G, then the map)
+    behind(plant, sys, y0)    y = G[plant(theta)]            (any plant, then G)
 
 G is any control.TransferFunction or StateSpace (SISO) with G(0) = 1 for the
 optimiser to stay theta*; it starts in the steady state of its initial input. ``history``
@@ -60,6 +61,18 @@ def wiener(sys, D, y_star, theta_star, H_star, theta_history=0.0, history=None, 
     d.expose_input("theta", ["lti.u"])
     d.connect("lti.y", "map.theta")
     d.expose_output("y", "map.y")
+    return d
+
+
+def behind(plant, sys, y0: float, name: str = "plant") -> Diagram:
+    """Input theta, output y = G[plant(theta)]: any plant (input theta, output y) followed by the
+    SISO LTI system G, at rest at y0 (the plant's output where it starts)."""
+    d = Diagram(name)
+    d.add("static", plant)
+    d.add("lti", _lti(sys, float(y0)))
+    d.expose_input("theta", ["static.theta"])
+    d.connect("static.y", "lti.u")
+    d.expose_output("y", "lti.y")
     return d
 
 
