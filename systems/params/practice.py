@@ -73,7 +73,7 @@ def tau_lag(fmu=()):
 def washout(fmu=()):
     return param(0, fmu=fmu, bounds="0, 1 or 2", structural=True,
                  doc="order of the washout (high-pass (s/(s + omega_h))^order) on y before demodulation: "
-                     "0 (none, the paper's loop), 1 or 2; needed with plant_aware demodulation of a plant "
+                     "0 (none, the paper's loop), 1 or 2; needed when M and N are corrected for a plant "
                      "whose gain at 2 omega is small (docs/theory.md section 12)")
 
 
