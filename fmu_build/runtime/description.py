@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from xml.etree.ElementTree import Element, SubElement
 
-UNITS = {"s": {"s": 1}, "rad/s": {"rad": 1, "s": -1}, "1/s": {"s": -1}, "1": {}}
+UNITS = {"s": {"s": 1}, "rad/s": {"rad": 1, "s": -1}, "rad": {"rad": 1}, "1/s": {"s": -1}, "1": {}}
 
 
 def _double(x: float) -> str:
