@@ -82,7 +82,8 @@ def _models() -> dict:
     out = [
         Model("PTESController", "KHV prescribed-time Newton extremum seeking controller, scalar, map delay D "
               "(Espitia, Poveda, Krstic); input y, output theta = theta_hat + S_D",
-              _khv, ScalarKHV, "controller", ports=_OUT, values=Values(fv.khv_scalar_values, fv.KHV_SCALAR_VALUES),
+              _khv, ScalarKHV, "controller", ports=_OUT,
+              values=Values(fv.khv_scalar_values, fv.KHV_SCALAR_VALUES),
               ssp="KHVClosedLoop"),
         Model("ExpNewtonController", "Exponential delay-compensated Newton extremum seeking controller "
               "(Oliveira, Krstic, Tsubakino 2017), the paper's baseline; same ports as PTESController",
@@ -110,7 +111,7 @@ def _multivar_controller(n: int) -> Model:
                  f"controller, n = {n}, delay-free map; input y, outputs theta[i] = theta_hat[i] + S_i",
                  _khv_multivar, _classes()[4], "controller", ports=_OUT,
                  defaults={"theta0": ex["theta0"]},               # n
-                 values=Values(fv.khv_multivar_values, 3 + n + 3 * n * n,
+                 values=Values(fv.khv_multivar_values, fv.khv_multivar_values_size(n),
                                {"mult": np.asarray(dither_multipliers(n), dtype=float)}),
                  experiment=(0.0, 60.0, 1e-4), source={"builtin": f"PTESController_n{n}"})
 

@@ -18,6 +18,7 @@ from systems.params.multivar import MultivarKHV
 from systems.params.maps import MultivarMap
 from systems.plants.maps import paper_plant_n
 from systems.params.practice import bounds_of_theta_hat
+from systems.params.plant_gains import multivar_demodulation_of, washout_of
 from systems.algorithms.wiring import khv_diagram, loop_with_plant, needs_map
 
 __all__ = ["MultivarKHV", "khv_multivar_controller", "multivar_closed_loop"]
@@ -25,9 +26,10 @@ __all__ = ["MultivarKHV", "khv_multivar_controller", "multivar_closed_loop"]
 
 def khv_multivar_controller(p: MultivarKHV) -> Diagram:
     """Controller subsystem: input y; outputs theta, theta_hat, z (n), Gamma, H_hat (n x n)."""
-    return khv_diagram("khv_multivar", Dither(p.a, p.frequencies, D=0.0), T=p.T, D=0.0,
+    dither = Dither(p.a, p.frequencies, D=0.0, demodulation=multivar_demodulation_of(p))
+    return khv_diagram("khv_multivar", dither, T=p.T, D=0.0,
                        zeta0=p.zeta0, xi0=p.xi0, theta0=p.theta0, z0=p.z0, Gamma0=p.Gamma0,
-                       H_hat0=p.H_hat0, n=p.n, theta_bounds=bounds_of_theta_hat(p, p.n))
+                       H_hat0=p.H_hat0, n=p.n, theta_bounds=bounds_of_theta_hat(p, p.n), washout=washout_of(p))
 
 
 def multivar_closed_loop(p: MultivarKHV, plant=None, controller: Diagram | None = None) -> Diagram:

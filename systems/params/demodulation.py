@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from blocks.washout import washout_gain, washout_phase
 
 
@@ -42,11 +44,15 @@ def scalar_demodulation(omega, washout, omega_h, G1_gain, G1_phase, G2_gain, G2_
         V[o + 5 + k] = 0.0
 
 
-def multivar_demodulation(w, washout, omega_h, G1_gain, G1_phase, G2_gain, G2_phase, Gd_gain, Gd_phase, V, o):
+def multivar_demodulation(mult, omega, washout, omega_h, G1_gain, G1_phase, G2_gain, G2_phase, Gd_gain, Gd_phase,
+                          V, o):
     """V[o:o + 1 + 4 n + 4 n^2] = the ``demodulation`` vector of an n-channel dither of the
-    frequencies w: G1 at w_i (n), G2 at w_i + w_j and Gd at |w_i - w_j| (n x n, row-major;
-    the diagonal of G2 is at 2 w_i, that of Gd is not used)."""
-    n = w.shape[0]
+    frequencies w_i = mult_i omega: G1 at w_i (n), G2 at w_i + w_j and Gd at |w_i - w_j| (n x n,
+    row-major; the diagonal of G2 is at 2 w_i, that of Gd is not used)."""
+    n = mult.shape[0]
+    w = np.zeros(mult.size)
+    for i in range(n):
+        w[i] = mult[i] * omega
     nn = n * n
     plain = True
     for i in range(n):

@@ -16,7 +16,7 @@ import math
 
 from blocks.gamma_filter import GAMMA_MAX_FACTOR
 
-from systems.params.demodulation import scalar_demodulation
+from systems.params.demodulation import multivar_demodulation, scalar_demodulation
 
 
 def delta_phase_value(s1, s2):
@@ -83,9 +83,16 @@ def exp_scalar_values(D, omega, V):
     V[1] = math.sin(omega * D)
 
 
-def khv_multivar_values(T_star, omega, zeta0_1, zeta0_2, xi0_1, xi0_2, Gamma0, mult, V):
+def khv_multivar_values_size(n):
+    """The number of values khv_multivar_values writes for n channels."""
+    return 3 + n + 3 * n * n + 1 + 4 * n + 4 * n * n
+
+
+def khv_multivar_values(T_star, omega, zeta0_1, zeta0_2, xi0_1, xi0_2, Gamma0, mult, washout, omega_h, G1_gain,
+                        G1_phase, G2_gain, G2_phase, Gd_gain, Gd_phase, V):
     """PTESController_n<N>: T, 2T, gamma_max, omega_i = mult_i omega, then inv(Gamma0)
-    (Gauss-Jordan, partial pivoting; V needs 3 + n + 3 n^2 entries, the last n^2 scratch)."""
+    (Gauss-Jordan, partial pivoting; n^2 scratch after it), then the dither's demodulation vector
+    (khv_multivar_values_size(n) entries in all)."""
     n = mult.shape[0]
     T = khv_T(T_star, 0.0, zeta0_1, zeta0_2, xi0_1, xi0_2)
     V[0] = T
@@ -97,6 +104,8 @@ def khv_multivar_values(T_star, omega, zeta0_1, zeta0_2, xi0_1, xi0_2, Gamma0, m
     for i in range(n):
         V[3 + i] = mult[i] * omega
     invert(Gamma0, V, 3 + n, 3 + n + n * n, n)
+    multivar_demodulation(mult, omega, washout, omega_h, G1_gain, G1_phase, G2_gain, G2_phase, Gd_gain, Gd_phase,
+                          V, 3 + n + 3 * n * n)
 
 
 def invert(A, V, out, work, n):

@@ -146,6 +146,14 @@ class MultivarKHV(PhaseStarts, Checked):
                            default_doc="inv(Gamma0)", doc="H_hat on [-2T, 0]: instead of Gamma0")
     theta_min: object = pp.theta_min(kind="vector", fmu=C)
     theta_max: object = pp.theta_max(kind="vector", fmu=C)
+    washout: int = pp.washout(fmu=C)
+    omega_h: float | None = pp.omega_h(fmu=C)
+    G1_gain: object = pp.plant_gain(1, kind="vector", fmu=C)
+    G1_phase: object = pp.plant_phase(1, kind="vector", fmu=C)
+    G2_gain: object = pp.plant_gain(2, kind="matrix", fmu=C)
+    G2_phase: object = pp.plant_phase(2, kind="matrix", fmu=C)
+    Gd_gain: object = pp.plant_gain("d", kind="matrix", fmu=C)
+    Gd_phase: object = pp.plant_phase("d", kind="matrix", fmu=C)
     frequencies: np.ndarray = field(init=False, repr=False, default=None)
 
     checks = (mc.multivar_khv_checks,)
@@ -156,11 +164,14 @@ class MultivarKHV(PhaseStarts, Checked):
         coerce_controller(self, n, sets_n)
         pp.coerce_bounds(self, n)
         coerce_numbers(self, ("T_star",), ("T",), ("zeta0", "xi0"))
+        pp.coerce_washout(self, gains=())
+        pp.coerce_gains(self, n)
 
     def _derive(self):
         derive_controller(self)
         if self.T is None:
             self.T = choose_T(self.T_star, 0.0, self.zeta0, self.xi0)
+        pp.derive_washout(self, float(np.min(self.frequencies)))
 
     D = 0.0   # delay-free map (class constants, not parameters): no late start
     start_delay = 0.0

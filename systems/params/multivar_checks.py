@@ -7,8 +7,8 @@ from blocks.saturating_integrator import vector_bounds
 
 from systems.params.derived import khv_T
 from systems.params.rules import (delay_rule, dt_rule, finite, finite_vector, matrix_hessian_start, noise_rule,
-                                  nonnegative, positive, positive_channels, positive_definite_gain, symmetric,
-                                  time_scales)
+                                  nonnegative, positive, positive_channels, positive_definite_gain, positive_entries,
+                                  symmetric, time_scales, washout_rule)
 
 
 def lowest(v):
@@ -33,7 +33,8 @@ def multivar_period(T, T_given, T_star, zeta0, xi0):
 
 
 def multivar_khv_checks(theta0, z0, a, omega, Gamma0, Gamma0_given, H_hat0, H_hat0_given, theta_min, theta_max,
-                        T_star, zeta0, xi0, T, T_given, multipliers):
+                        T_star, zeta0, xi0, T, T_given, multipliers, washout, omega_h, omega_h_given, G1_gain,
+                        G1_phase, G2_gain, G2_phase, Gd_gain, Gd_phase):
     finite_vector("theta0", theta0)
     finite_vector("z0", z0)
     positive_channels("a", a)
@@ -46,6 +47,15 @@ def multivar_khv_checks(theta0, z0, a, omega, Gamma0, Gamma0_given, H_hat0, H_ha
     if T_given:
         positive("T", T)
     time_scales(lowest(multipliers) * omega, 0.0, multivar_period(T, T_given, T_star, zeta0, xi0))
+    washout_rule(washout, omega_h, omega_h_given, lowest(multipliers) * omega)
+    positive_channels("G1_gain", G1_gain)
+    finite_vector("G1_phase", G1_phase)
+    positive_entries("G2_gain", G2_gain)
+    symmetric("G2_gain", G2_gain)
+    symmetric("G2_phase", G2_phase)
+    positive_entries("Gd_gain", Gd_gain)
+    symmetric("Gd_gain", Gd_gain)
+    symmetric("Gd_phase", Gd_phase)
 
 
 def multivar_khv_dt(dt, dither, omega, multipliers, T, T_given, T_star, zeta0, xi0):

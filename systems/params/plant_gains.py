@@ -124,6 +124,6 @@ def multivar_demodulation_of(p) -> np.ndarray:
     n = p.n
     V = np.zeros(1 + 4 * n + 4 * n * n)
     flat = lambda v: np.ascontiguousarray(np.ravel(v), dtype=float)
-    multivar_demodulation(flat(p.frequencies), p.washout, p.omega_h, flat(p.G1_gain), flat(p.G1_phase),
+    multivar_demodulation(flat(p.multipliers), p.omega, p.washout, p.omega_h, flat(p.G1_gain), flat(p.G1_phase),
                           flat(p.G2_gain), flat(p.G2_phase), flat(p.Gd_gain), flat(p.Gd_phase), V, 0)
     return V

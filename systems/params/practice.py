@@ -83,8 +83,9 @@ def omega_h(fmu=()):
                  doc="corner frequency of the washout (not used when washout = 0)")
 
 
-_AT = {1: "omega (multivariable: omega_i)", 2: "2 omega (multivariable: omega_i + omega_j, the diagonal "
-       "at 2 omega_i)", "d": "|omega_i - omega_j| (the diagonal is not used)"}
+_AT = {1: "omega (multivariable: omega_i, one per channel)", 2: "2 omega (multivariable: omega_i + omega_j, "
+       "an n x n symmetric matrix, the diagonal at 2 omega_i)",
+       "d": "|omega_i - omega_j| (an n x n symmetric matrix; the diagonal is not used)"}
 
 
 def plant_gain(at, kind="real", fmu=()):
@@ -112,6 +113,27 @@ def derive_washout(p, omega_min: float) -> None:
     """omega_h, when not given: rules.washout_corner of the lowest dither frequency."""
     if p.omega_h is None:
         p.omega_h = washout_corner(omega_min)
+
+
+def coerce_gains(p, n: int) -> None:
+    """The multivariable gains shaped to n: G1_* as n numbers (one: all), G2_*, Gd_* as n x n
+    (one number: every entry; n*n numbers: row-major)."""
+    for name in ("G1_gain", "G1_phase"):
+        arr = np.asarray(getattr(p, name), dtype=float).ravel()
+        if arr.size == 1:
+            arr = np.full(n, float(arr[0]))
+        if arr.size != n:
+            raise ValueError(f"{name} = {arr.tolist()} has {arr.size} entries, expected {n} (one per channel, "
+                             "or one number for all)")
+        setattr(p, name, arr)
+    for name in ("G2_gain", "G2_phase", "Gd_gain", "Gd_phase"):
+        arr = np.asarray(getattr(p, name), dtype=float)
+        if arr.size == 1:
+            arr = np.full((n, n), float(arr.ravel()[0]))
+        if arr.size != n * n:
+            raise ValueError(f"{name} = {arr.tolist()} has {arr.size} entries, expected {n} x {n} (row-major, "
+                             "or one number for all)")
+        setattr(p, name, arr.reshape(n, n))
 
 
 def coerce_bounds(p, n=None) -> None:

@@ -198,6 +198,14 @@ def positive_channels(name, v):
             fail("{} = {!l} must be > 0 (channel {} is {!r})", name, v, i + 1, v[i])
 
 
+def positive_entries(name, A):
+    """Every entry of a matrix (flat) finite and > 0."""
+    finite_matrix(name, A)
+    for k in range(A.shape[0]):
+        if A[k] <= 0:
+            fail("{} = {!m} must be > 0 (entry {} is {!r})", name, A, k + 1, A[k])
+
+
 def symmetric(name, A):
     """A (n x n, flat) finite and symmetric to 1e-12 relative."""
     finite_matrix(name, A)

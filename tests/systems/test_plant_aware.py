@@ -192,3 +192,41 @@ def test_a_linex_map_behind_the_lag_converges_to_its_averaged_optimum():
     err = np.abs(th - target)
     # not dead-beat (the Newton step of a map that is not quadratic), but converging
     assert err[t >= 55.0].max() <= 2e-3 and err[-1] <= 1e-4
+
+
+# --- the multivariable loop ------------------------------------------------------------------------
+@pytest.mark.filterwarnings("ignore::blocks.engine.guards.NumericalGuardWarning")
+def test_the_multivariable_loop_behind_a_lag_converges_with_its_own_correction_per_frequency():
+    from systems.algorithms.khv_multivar import multivar_closed_loop
+    from systems.params.loops import MultivarKHVLoop
+    from systems.plants.maps import paper_plant_n
+
+    lag = control.tf([1.0], [0.01, 1.0])           # omega_i tau = 5 and 7: the paper's loop diverges
+    base = MultivarKHVLoop()
+    dt = 2 * math.pi / base.frequencies.max() / 20
+
+    def final_errors(p):
+        u = p.theta0 - p.theta_star
+        loop = multivar_closed_loop(p, plant=behind(paper_plant_n(p), lag, p.y_star + 0.5 * u @ p.H_star @ u))
+        res = Simulator(loop, dt, backend="c").simulate(40.0, record=["theta_hat", "Gamma"], every=20)
+        t = res.t
+        return (np.abs(res["theta_hat"][t >= 30] - p.theta_star).max(),
+                np.abs(res["Gamma"][(t >= 15) & (t <= 30)] - np.linalg.inv(p.H_star)).max())
+
+    with pytest.raises(Exception, match="diverged"):
+        final_errors(base)
+    p = MultivarKHVLoop(washout=2, **multivar_plant_gains(lag, base.frequencies))
+    assert p.omega_h == base.frequencies.min() / 3
+    th_err, gamma_err = final_errors(p)
+    assert th_err <= 5e-2 and gamma_err <= 5e-2       # measured 2.1e-2 and 3.1e-2 (docs/practice.md)
+
+
+def test_multivariable_gains_are_checked_per_entry():
+    from systems.params.multivar import MultivarKHV
+
+    with pytest.raises(ValueError, match=r"G1_gain = \[1.0, 0.0\] must be > 0 \(channel 2 is 0.0\)"):
+        MultivarKHV(G1_gain=[1.0, 0.0])
+    with pytest.raises(ValueError, match=r"G2_phase = .* must be symmetric"):
+        MultivarKHV(G2_phase=[[0.0, 0.1], [0.2, 0.0]])
+    with pytest.raises(ValueError, match=r"Gd_gain = .* has 3 entries, expected 2 x 2"):
+        MultivarKHV(Gd_gain=[1.0, 1.0, 1.0])
