@@ -6,11 +6,12 @@ The paper's map (y* = 5, theta* = 2, H* = -0.8), D = 2 s, T* = 16 s, the Hammers
 y = G[Q(theta(t - D))], G = 1/(tau s + 1), 60 s runs on the C backend. "converges" means
 |theta_hat - 2| <= 1e-2 on [T* + 2D, 60] s.
 
-* envelope: for each omega the largest omega tau of the grid that converges, without the
-  remedy (the paper's controller) and with it (washout = 2 at omega/3, M and N corrected for G);
+* envelope: for each omega the largest omega tau of the grid that converges: the paper's
+  controller, the washout alone (washout = 2 at omega/3, M and N corrected for it only) and the
+  remedy (the washout, M and N corrected for it and G);
 * model: tau = 0.5 s, the controller's model of the lag 0.5x to 2x off (omega = 100);
-* noise: measurement noise sigma on y, with and without the lag (omega = 100, the remedy on
-  the lagged plant): the rms of theta_hat - 2 over the last 20 s.
+* noise: measurement noise sigma on y, the lag tau = 1 ms (|G| about 1) and 0.5 s, both with the
+  remedy (omega = 100): the rms of theta_hat - 2 over the last 20 s.
 """
 from __future__ import annotations
 
@@ -31,14 +32,17 @@ from systems.params.plant_gains import plant_gains  # noqa: E402
 from systems.params.plant_lag import LagKHV  # noqa: E402
 
 OMEGAS = (31.42, 100.0, 1000.0)
-OMEGA_TAU = (0.1, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0)
+OMEGA_TAU = (0.1, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0, 3000.0, 10000.0)
+REMEDIES = {"none": "the paper's controller", "washout": "washout alone", "full": "washout and M, N corrected"}
 
 
-def run(omega, tau, remedy=True, tau_model=None, noise=0.0, t_end=60.0):
+def run(omega, tau, remedy="full", tau_model=None, noise=0.0, t_end=60.0):
     """(max |theta_hat - 2| on [T* + 2D, t_end], rms over the last 20 s, max |Gamma + 1.25| there);
-    None when the run diverged."""
+    None when the run diverged. remedy: one of REMEDIES."""
     kw = {}
-    if remedy:
+    if remedy == "washout":
+        kw = dict(washout=2)
+    elif remedy == "full":
         kw = dict(washout=2, **plant_gains(control.tf([1.0], [tau if tau_model is None else tau_model, 1.0]), omega))
     p = LagKHV(D=2.0, T_star=16.0, omega=omega, tau_lag=tau, noise=noise, **kw)
     dt = min(2e-3, 2 * math.pi / omega / 20, tau / 2.5)
@@ -62,16 +66,17 @@ def converges(r) -> bool:
 
 
 def envelope():
-    print("| omega (rad/s) | largest omega tau, paper's controller | largest omega tau, with the remedy |")
-    print("|---|---|---|")
+    print("| omega (rad/s) | " + " | ".join(f"largest omega tau, {v}" for v in REMEDIES.values()) + " |")
+    print("|---|" + "---|" * len(REMEDIES))
     for omega in OMEGAS:
-        best = {}
-        for remedy in (False, True):
-            best[remedy] = "none"
+        cells = []
+        for remedy in REMEDIES:
+            best = "none"
             for wt in OMEGA_TAU:
                 if converges(run(omega, wt / omega, remedy)):
-                    best[remedy] = f"{wt:g} (tau = {wt / omega:.3g} s)"
-        print(f"| {omega:g} | {best[False]} | {best[True]} |", flush=True)
+                    best = f"{'>= ' if wt == OMEGA_TAU[-1] else ''}{wt:g} (tau = {wt / omega:.3g} s)"
+            cells.append(best)
+        print(f"| {omega:g} | " + " | ".join(cells) + " |", flush=True)
 
 
 def model():
@@ -89,11 +94,11 @@ def model():
 
 
 def noise():
-    print("| noise sigma | rms err, no lag (paper's controller) | rms err, tau = 0.5 s with the remedy |")
+    print("| noise sigma | rms err, tau = 1 ms | rms err, tau = 0.5 s |")
     print("|---|---|---|")
     omega = 100.0
     for sigma in (0.0, 1e-4, 1e-3, 1e-2):
-        free = run(omega, 1e-3, remedy=False, noise=sigma)
+        free = run(omega, 1e-3, noise=sigma)
         lag = run(omega, 0.5, noise=sigma)
         show = lambda r: "diverged" if r is None else f"{r[1]:.2e}"
         print(f"| {sigma:g} | {show(free)} | {show(lag)} |", flush=True)
