@@ -12,7 +12,9 @@ demodulated gradient is scaled by g1 = Re G(j omega) and the Hessian by
 g2 = Re G(2j omega) (Hammerstein) or Re G(j omega)^2 (Wiener); the Newton step
 is scaled by r = g1/g2, the dead-beat becomes a contraction by |1 - r| per step
 of the scheme, which needs 0 < r < 2 (first-order lag: omega tau_lag < 1/sqrt(2)
-Hammerstein, < 1/sqrt(3) Wiener).
+Hammerstein, < 1/sqrt(3) Wiener). The remedy for slower plants is the controller's: its washout
+and its M, N corrected for G (``washout``, ``G1_gain``, ... of the parameter set, from
+``systems.params.plant_gains.plant_gains``; docs/theory.md section 12).
 """
 from __future__ import annotations
 

@@ -230,3 +230,15 @@ def test_multivariable_gains_are_checked_per_entry():
         MultivarKHV(G2_phase=[[0.0, 0.1], [0.2, 0.0]])
     with pytest.raises(ValueError, match=r"Gd_gain = .* has 3 entries, expected 2 x 2"):
         MultivarKHV(Gd_gain=[1.0, 1.0, 1.0])
+
+
+def test_a_wiener_plant_takes_the_gains_of_its_structure():
+    from systems.algorithms.plant_loops import wiener_loop
+
+    omega, tau = 100.0, 0.05                 # omega tau = 5: far beyond the paper's 1/sqrt(3)
+    lag = control.tf([1.0], [tau, 1.0])
+    p = LagKHV(D=2.0, T_star=16.0, omega=omega, tau_lag=tau, washout=2,
+               **plant_gains(lag, omega, structure="wiener"))
+    t, th, gamma = run(wiener_loop(p), omega)
+    assert np.abs(th[t >= 20.0] - 2.0).max() <= 1e-2 and np.abs(th[t >= 40.0] - 2.0).max() <= 1e-4
+    assert np.abs(gamma[t >= 20.0] + 1.25).max() <= 1e-2
