@@ -46,7 +46,8 @@ def cmd_fmu_build(args) -> int:
     if args.diagram is None:
         for option in ("name", "params", "ref_input"):
             if getattr(args, option) is not None:
-                raise ValueError(f"--{option.replace('_', '-')} goes with --diagram FILE.py:FUNC (an FMU of your own diagram)")
+                raise ValueError(f"--{option.replace('_', '-')} goes with --diagram FILE.py:FUNC "
+                                 "(an FMU of your own diagram)")
         build_all(args.out, args.target, dim=args.dim, names=args.model, settings=sets, with_ref=args.with_ref,
                   jobs=args.jobs, platforms=targets, fmi=args.fmi, log=log)
         return 0

@@ -1,15 +1,19 @@
 """The study commands of `ptes`: simulate, sweep, figures and scenarios.
 
-    ptes simulate SCENARIO [--set NAME=VALUE]... [--t-end S] [--dt S] [--record-every S]
-                  [--backend c|numba|python] [--out FILE.csv] [--plot FILE.png] [--quiet]
+    ptes simulate SCENARIO [--plant FILE.py:FUNC] [--set NAME=VALUE]... [--t-end S] [--dt S]
+                  [--record-every S] [--backend c|numba|python] [--out FILE.csv] [--plot FILE.png] [--quiet]
+    ptes simulate --diagram FILE.py:FUNC [--params FILE.py:CLASS] --t-end S [...]
     ptes figures --out DIR [--dt S] [--quiet]
     ptes scenarios [--markdown]
-    ptes sweep SCENARIO --vary NAME=SPEC [--vary ...] [--set NAME=VALUE]... [--samples N --seed S]
+    ptes sweep SCENARIO [--plant FILE.py:FUNC] | --diagram FILE.py:FUNC [--params FILE.py:CLASS]
+               --vary NAME=SPEC [--vary ...] [--set NAME=VALUE]... [--samples N --seed S]
                [--t-end S] [--dt S] [--record-every S] [--band B] [--workers N | --dask ADDRESS]
                [--backend c|numba|python] --out FILE.csv [--plot FILE.png] [--resume] [--quiet]
 
 The scenario names, their parameters and the --set help all come from the
-scenario registry and the parameter declarations (systems.params.declare).
+scenario registry and the parameter declarations (systems.params.declare); --plant and
+--diagram make scenarios of your own (systems.studies.own_scenarios). A run that ends outside
+its settling band exits 4 (systems.studies.settling).
 """
 from __future__ import annotations
 

@@ -54,7 +54,8 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
     Scenario("scalar-exp", ScalarExpLoop, exp_closed_loop, 100.0, 1e-4, LOOP_COLUMNS,
              "exponential delay-compensated Newton ES baseline, same map and start", loop=exp_closed_loop),
     Scenario("multivar", MultivarKHVLoop, multivar_closed_loop, 60.0, 1e-4, LOOP_COLUMNS,
-             "KHV PT multivariable ES, delay-free 2-D map (dither 50 omega, 70 omega; omega = 10)", loop=multivar_closed_loop),
+             "KHV PT multivariable ES, delay-free 2-D map (dither 50 omega, 70 omega; omega = 10)",
+             loop=multivar_closed_loop),
     Scenario("multivar-exp", MultivarExpLoop, exp_multivar_closed_loop, 60.0, 1e-4, LOOP_COLUMNS,
              "multivariable exponential Newton ES baseline, same map and start", loop=exp_multivar_closed_loop),
     Scenario("alt", AltKHVLoop, alt_closed_loop, 80.0, 1e-4, LOOP_COLUMNS,
@@ -70,9 +71,11 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
     Scenario("wiener", LagKHV, wiener_loop, 100.0, 1e-4, LOOP_COLUMNS,
              "scalar KHV PT-ES, Wiener plant: the lag 1/(tau_lag s + 1), then the paper's map", loop=closed_loop),
     Scenario("quartic", QuarticKHVLoop, map_loop, 60.0, 1e-4, LOOP_COLUMNS,
-             "scalar KHV PT-ES, quartic map y = y* - c4 (theta - theta*)^4, D = 1 s (docs/tuning.md)", loop=closed_loop),
+             "scalar KHV PT-ES, quartic map y = y* - c4 (theta - theta*)^4, D = 1 s (docs/tuning.md)",
+             loop=closed_loop),
     Scenario("linex", LinexKHVLoop, map_loop, 40.0, 1e-4, LOOP_COLUMNS,
-             "scalar KHV PT-ES, asymmetric map y = y* + H*/b^2 (exp(b u) - b u - 1), D = 1 s (docs/tuning.md)", loop=closed_loop),
+             "scalar KHV PT-ES, asymmetric map y = y* + H*/b^2 (exp(b u) - b u - 1), D = 1 s (docs/tuning.md)",
+             loop=closed_loop),
 )}
 
 
