@@ -84,18 +84,33 @@ class ExprMixin:
             if t.cols is None or len(idx.elts) != 2:
                 self.fail(node, "a[i, j] needs a = arr.reshape((rows, cols))")
             i, j = (self.int_expr(e) for e in idx.elts)
-            return f"{code}[({i}) * {t.cols} + ({j})]", t.elem
+            return self._element(code, t, f"({i}) * {t.cols} + ({j})"), t.elem
         if isinstance(idx, ast.UnaryOp) and isinstance(idx.op, ast.USub) and isinstance(idx.operand, ast.Constant):
-            return f"{code}[{self._length(node, t)} - {idx.operand.value}]", t.elem
-        return f"{code}[{self.int_expr(idx)}]", t.elem
+            return self._element(code, t, f"{self._length(node, t)} - {idx.operand.value}"), t.elem
+        return self._element(code, t, self.int_expr(idx)), t.elem
 
-    def _const_array(self, values, idx):
-        """TUPLE[i] of a module-level tuple of numbers: a static const array of the function."""
-        elem = D if any(isinstance(x, float) for x in values) else I64
+    def _element(self, code, t, i):
+        """code[i]; in a lane's column code[(i) * PTES_NL], and an entry that is the same in
+        every lane its value (a static const table the C compiler folds at a constant index)."""
+        if not t.lanes:
+            return f"{code}[{i}]"
+        if t.uniform is None:
+            return f"{code}[({i}) * PTES_NL]"
+        mask = self._const_array(tuple(int(v is not None) for v in t.uniform), None, "mask")
+        vals = self._const_array(tuple(0.0 if v is None else float(v) for v in t.uniform), None, "values")
+        return f"({mask}[{i}] ? {vals}[{i}] : {code}[({i}) * PTES_NL])"
+
+    def _const_array(self, values, idx, kind=None):
+        """TUPLE[i] of a module-level tuple of numbers: a static const array of the function
+        (kind: the name alone of the table of a lane's uniform entries, 'mask' or 'values')."""
+        elem = D if any(isinstance(x, float) for x in values) or kind == "values" else I64
         values = tuple(float(x) if elem == D else int(x) for x in values)
-        if values not in self.consts:
-            self.consts[values] = (f"ptes_c{len(self.consts)}", elem)
-        return f"{self.consts[values][0]}[{self.int_expr(idx)}]", elem
+        key = (kind, elem, values)
+        if key not in self.consts:
+            self.consts[key] = (f"ptes_c{len(self.consts)}", elem)
+        if kind is not None:
+            return self.consts[key][0]
+        return f"{self.consts[key][0]}[{self.int_expr(idx)}]", elem
 
     def int_expr(self, node):
         code, t = self.expr(node)
@@ -220,7 +235,7 @@ class ExprMixin:
                 t = Func(c)
             if isinstance(t, Arr):
                 self._mark_written(a)
-                t = Arr(t.elem, t.n)
+                t = t.like(t.n)
             argt.append(t)
             if not isinstance(t, Func) and t != OPAQUE:
                 codes.append(c)
@@ -241,6 +256,8 @@ class ExprMixin:
                 n = int(eval(f"({self.int_expr(sl.upper)}) - ({lo})", {}))
             except Exception:
                 n = None
+        if t.lanes:
+            return f"({code} + ({lo}) * PTES_NL)", Arr(t.elem, n, None, True)
         return f"({code} + ({lo}))", Arr(t.elem, n)
 
     def _mark_written(self, node):

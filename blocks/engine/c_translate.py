@@ -186,7 +186,7 @@ class _Fn(ExprMixin, CheckMixin):
             if not isinstance(t, Arr):
                 self.fail(value, "only arrays can be reshaped")
             self.decl[f"ptes_{tgt.id}_cols"] = "int64_t"
-            self._set(tgt, tgt.id, Arr(t.elem, t.n, f"ptes_{tgt.id}_cols"))
+            self._set(tgt, tgt.id, t.like(t.n, f"ptes_{tgt.id}_cols"))
         elif isinstance(tgt, ast.Name):
             t = self.etype(value, soft=True)
             if t is not None:
@@ -335,6 +335,9 @@ class _Fn(ExprMixin, CheckMixin):
                 self.fail(value, "only numbers, strings and arrays can be assigned")
             return [f"{ind}{self.cid(tgt.id)} = {code};"]
         if isinstance(tgt, ast.Subscript):
+            base = self.etype(tgt.value, soft=True)
+            if isinstance(base, Arr) and base.uniform is not None:
+                self.fail(tgt, "writes into an array that holds a batch's shared values")
             lhs, elem = self.expr(tgt)
             self._mark_written(tgt)
             code, t = self.num(value)
@@ -393,7 +396,7 @@ class _Fn(ExprMixin, CheckMixin):
         head = f"/* {self.label}: {self.file}:{self.line0 + self.node.lineno} */\n" \
                f"static inline {CTYPE[self.ret]} {cname}({', '.join(params) or 'void'})\n{{"
         lines = [f"    static const {CTYPE[t]} {n}[{len(v)}] = {{{', '.join(_lit(x)[0] for x in v)}}};"
-                 for v, (n, t) in self.consts.items()]
+                 for (_, _, v), (n, t) in self.consts.items()]
         for name, t in self.types.items():
             if name in self.params:
                 continue

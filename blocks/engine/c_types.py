@@ -23,6 +23,12 @@ class Arr:
     elem: str                 # D or I64
     n: int | None = None      # known length
     cols: str | None = None   # C name of the column count of a 2-D alias
+    lanes: bool = False       # one column of a batch (c_batch): entry i is at [i * PTES_NL]
+    uniform: tuple | None = None   # per entry: its value where it is the same in every lane, else None
+
+    def like(self, n=None, cols=None):
+        """The same kind of pointer (lanes, uniform entries) with another length / column count."""
+        return Arr(self.elem, n, cols, self.lanes, self.uniform if n == self.n else None)
 
 
 @dataclass(frozen=True)

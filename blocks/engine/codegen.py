@@ -108,6 +108,8 @@ def generate(lay: Layout, method: str = "rk4"):
     src += [f"{g} = _jit({g})" for g in sorted(funcs) if g.startswith("_b")]
     src += [f"{g} = _jit({g})" for g in sorted(funcs) if g in INLINED]
     src += stages
+    for helper in step_loop.HELPERS:
+        src += _loop_text(helper, "@_jit_stage")
     src += ["", "", "@_jit_helper", "def _evaluate_outputs(t, F, I):",
             '    """Outputs at time t for the stored state."""'] + V.setup() + [
         "    _outputs(t, F, I, True, VV)", "    return 0"]

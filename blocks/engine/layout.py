@@ -220,11 +220,9 @@ def initial_arrays(lay: Layout, t0: float, dt: float):
         I[N_IHEAD + 2 * d + 1] = cap
         ks = np.arange(-(cap - 1), 0)
         vals, ders = lay.lines[path].history(t0 + ks * dt, dt)
-        slots = ks % cap
-        base = lay.odb + off
-        for col in range(w):
-            F[base + slots * w + col] = vals[:, col]
-            F[base + cap * w + slots * w + col] = ders[:, col]
+        base = lay.odb + off          # sample k < 0 in ring slot k % cap = k + cap: slots 1..cap-1
+        F[base + w: base + cap * w] = np.reshape(vals, (cap - 1, w)).ravel()
+        F[base + cap * w + w: base + 2 * cap * w] = np.reshape(ders, (cap - 1, w)).ravel()
         off += 2 * cap * w
     return F, I
 

@@ -22,6 +22,11 @@ The loop uses names that belong to one layout, bound by the code generators:
   ``_project(F, VV)``, ``_evaluate_outputs(t, F, I)`` (outputs of the stored state) and
   ``kernel(F, I, REC, t_end)`` (the entry around run_steps).
 
+The loop itself writes nothing into F, I or REC: every write is a call (a stage function,
+a helper of HELPERS, the recorder), so the same text also drives a batch of lanes in
+lockstep (c_batch: each call runs over the lanes; the loop's own reads see lane 0, whose
+time, grid index and commits are those of every lane).
+
 VV is the tuple of array views that the numba kernel makes once per call; in C a view is
 a pointer expression, and VV is not an argument at all (c_types.OPAQUE).
 """
@@ -40,6 +45,8 @@ TABLEAU = {
 }
 #: the functions whose text the kernels run
 LOOP = ("run_steps", "cosim_step")
+#: the loop's helpers: each writes one lane's F or I (per lane in a batch)
+HELPERS = ("_save_state", "_stage_state", "_combine_stages", "_set_next", "_store_time", "_stopped")
 
 
 def bindings(lay, method: str) -> dict:
@@ -51,6 +58,58 @@ def bindings(lay, method: str) -> dict:
             "NSTAGE": len(c), "STAGE_C": c, "STAGE_B": b, "I_KG": I_KG, "I_NEXT": I_NEXT,
             "T_NOW": T_NOW, "T_ZERO": T_ZERO, "T_DT": T_DT, "T_REF": T_REF, "T_FRAC": T_FRAC,
             "T_CARRY_ON": T_CARRY_ON, "DIVERGED": DIVERGED}
+
+
+def _save_state(F):
+    """X_n into the work area."""
+    for i in range(NX):
+        F[OW + i] = F[OX + i]
+
+
+def _stage_state(F, ch, kprev):
+    """The state of a stage: X_n + c_s h K_{s-1} (ch = c_s h; K_{s-1} at F[kprev:])."""
+    for i in range(NX):
+        F[OX + i] = F[OW + i] + ch * F[kprev + i]
+
+
+def _combine_stages(F, h):
+    """The step's end: X_n + h sum_s b_s K_s."""
+    for i in range(NX):
+        acc = STAGE_B[0] * F[OW + NX + i]
+        for s in range(1, NSTAGE):
+            acc = acc + STAGE_B[s] * F[OW + NX * (s + 1) + i]
+        F[OX + i] = F[OW + i] + h * acc
+
+
+def _set_next(I, k):
+    """The next grid index whose delay values are still to commit."""
+    I[I_NEXT] = k
+
+
+def _store_time(F, I, t, frac, kg):
+    F[OTF + T_NOW] = t
+    F[OTF + T_FRAC] = frac
+    I[I_KG] = kg
+
+
+def _stopped(F, t):
+    """Is an entry of the state not finite (the divergence check)?"""
+    return _first_nonfinite(F, OX, NX) < NX
+
+
+def _lane_stopped(F, t):
+    """A batch's lane (c_batch): 1 once its state has been not finite, 0 while it runs. The
+    first time, its time, the entry's index and its value go to F[OLANE:OLANE + 3] (the time
+    is NaN while the lane runs)."""
+    if F[OLANE] == F[OLANE]:
+        return 1
+    i = _first_nonfinite(F, OX, NX)
+    if i < NX:
+        F[OLANE] = t
+        F[OLANE + 1] = i
+        F[OLANE + 2] = F[OX + i]
+        return 1
+    return 0
 
 
 def run_steps(F, I, REC, t_end, VV):
@@ -67,27 +126,20 @@ def run_steps(F, I, REC, t_end, VV):
         to_grid = dt - frac
         lands = t_end - t >= to_grid - snap
         h = to_grid if lands else t_end - t
-        for i in range(NX):
-            F[OW + i] = F[OX + i]
+        _save_state(F)
         for st in range(NSTAGE):
             cst = STAGE_C[st]
             ts = t + cst * h
             if st > 0:
-                kprev = OW + NX + NX * (st - 1)
-                for i in range(NX):
-                    F[OX + i] = F[OW + i] + cst * h * F[kprev + i]
+                _stage_state(F, cst * h, OW + NX + NX * (st - 1))
             _outputs(ts, F, I, st == 0, VV)
             if st == 0 and frac == 0.0:
                 if kg == I[I_NEXT]:
                     _commit(F, I, kg, dt, VV)
-                    I[I_NEXT] = kg + 1
+                    _set_next(I, kg + 1)
                 _record_row(F, I, REC, OREC, OS, kg, t)
             _derivs(ts, F, OW + NX + NX * st, VV)
-        for i in range(NX):
-            acc = STAGE_B[0] * F[OW + NX + i]
-            for s in range(1, NSTAGE):
-                acc = acc + STAGE_B[s] * F[OW + NX * (s + 1) + i]
-            F[OX + i] = F[OW + i] + h * acc
+        _combine_stages(F, h)
         _project(F, VV)
         if lands:
             kg += 1
@@ -96,15 +148,13 @@ def run_steps(F, I, REC, t_end, VV):
         else:
             frac += h
             t = t0 + kg * dt + frac
-        if check and _first_nonfinite(F, OX, NX) < NX:
+        if check and _stopped(F, t):
             code = DIVERGED
             break
     _evaluate_outputs(t, F, I)
     if frac == 0.0 and code == 0:
         _record_row(F, I, REC, OREC, OS, kg, t)
-    F[OTF + T_NOW] = t
-    F[OTF + T_FRAC] = frac
-    I[I_KG] = kg
+    _store_time(F, I, t, frac, kg)
     return code
 
 

@@ -1,0 +1,221 @@
+"""Run several Simulators of one structure in the lanes of one batched C kernel (c_batch).
+
+    outcomes = simulate_batch(sims, t_end, record=["ctrl.theta_hat"], every=100)
+    for res, err in outcomes:       # per simulator: its Result, and its DivergenceError or None
+
+Each lane's records are those of ``sim.simulate(t_end, record, every)`` bit for bit; a lane
+whose state goes non-finite stops as that call stops (its DivergenceError: the same time,
+block, state and value, ``.result`` the records up to then) while the other lanes go on.
+After the run every simulator holds its lane's final states, signals and time (``sim.F``
+before the delay buffers, ``sim.I``; all of F with keep_state=True), as after its own
+simulate, except that a stopped lane's F is its column's at t_end (on NaN).
+
+The simulators must share a batch key (``batch_key``: the layout's key and the sizes of
+their arrays); ``group`` sorts a list of them into such groups. Memory: ``lane_bytes``;
+``simulate_batch`` refuses, before it allocates, a batch larger than the memory available.
+"""
+from __future__ import annotations
+
+import math
+import os
+import warnings
+
+import numpy as np
+
+from .c_batch import N_LANE_STATUS, generate_batch_c
+from .divergence import DivergenceError, DivergenceWarning
+from .layout import N_IREC, T_CARRY_ON, T_NOW, Recording, recording_arrays
+from .layout_key import layout_key
+
+#: flags of a batched kernel: it runs where it was built (never shipped in an FMU)
+NATIVE = ["-O3", "-march=native", "-fno-trapping-math"]
+_kernels: dict = {}
+_sources: dict = {}          # (batch key, lanes, uniform) -> the generated source, this process
+
+
+class BatchMemoryError(MemoryError):
+    """A batch would need more memory than the machine has available."""
+
+
+def batch_key(sim) -> tuple:
+    """What lanes of one batch share: the kernel's structure, F's length, the delay rings."""
+    lay = sim.layout
+    return (layout_key(lay), sim.method, sim.F.size, sim.I[:lay.orec].tobytes(), sim.dt, sim.t0)
+
+
+def group(sims) -> list:
+    """[[index, ...], ...]: the simulators' indices by batch key, in order of first appearance."""
+    out: dict = {}
+    for k, sim in enumerate(sims):
+        out.setdefault(batch_key(sim), []).append(k)
+    return list(out.values())
+
+
+def _recordings(sim, t_end, record, every):
+    names, refs = (list(record), list(record.values())) if isinstance(record, dict) else \
+        (list(record or []), list(record or []))
+    recs = list(sim.layout.recordings)
+    if refs:
+        recs.append(Recording(names, [sim.layout.signal(r) for r in refs], every,
+                              [sim.layout.signal_shape(r) for r in refs]))
+    rows = [int((t_end - sim.t) / sim.dt / r.every) + 3 for r in recs]
+    return recs, rows, bool(refs)
+
+
+def lane_bytes(sim, t_end: float, record=None, every: int = 1) -> int:
+    """Bytes one lane of this simulator's batch holds: its F (states, delay buffers, the lane's
+    status), I and the records of ``simulate(t_end, record, every)``."""
+    recs, rows, _ = _recordings(sim, float(t_end), record, int(every))
+    I, REC = recording_arrays(sim.layout, sim.I[:sim.layout.orec + 1], recs, rows)
+    return 8 * (sim.F.size + N_LANE_STATUS + I.size + REC.size)
+
+
+def available_bytes() -> int | None:
+    """MemAvailable of /proc/meminfo (None where it cannot be read)."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def _uniform(sims, lay) -> dict:
+    """(offset, length) of each block's parameter view -> its values where equal in every lane."""
+    out = {}
+    for sl in lay.slots.values():
+        a, n = lay.op + sl.p[0], sl.p[1]
+        if not n:
+            continue
+        vals = np.array([s.F[a:a + n] for s in sims])
+        same = np.all(vals.view(np.int64) == vals[0].view(np.int64), axis=0)
+        if same.any():
+            out[(a, n)] = tuple(float(v) if ok else None for v, ok in zip(vals[0], same))
+    return out
+
+
+def batch_kernel(sims, lanes: int):
+    """The compiled batched kernel for these simulators (one batch key), cached by its source."""
+    from .c_compiler import CKernel, build_library, source_key
+
+    lay = sims[0].layout
+    uniform = _uniform(sims, lay)
+    shape = (batch_key(sims[0]), lanes, tuple(sorted(uniform.items())))
+    source = _sources.get(shape)
+    if source is None:
+        source = _sources[shape] = generate_batch_c(lay, lanes, sims[0].F.size, uniform, sims[0].method)
+    key = source_key(source)
+    if key not in _kernels:
+        lib = build_library(source, NATIVE, "ptes_batch")
+        _kernels[key] = _BatchLib(lib, source)
+    return _kernels[key]
+
+
+class _BatchLib:
+    def __init__(self, path, source):
+        import ctypes
+
+        self.path, self.source = path, source
+        lib = self.lib = ctypes.CDLL(str(path))
+        vp, dbl = ctypes.c_void_p, ctypes.c_double
+        lib.ptes_batch_kernel.argtypes = [vp, vp, vp, dbl]
+        lib.ptes_batch_outputs.argtypes = [dbl, vp, vp]
+        lib.ptes_batch_kernel.restype = lib.ptes_batch_outputs.restype = ctypes.c_int
+
+    def run(self, F, I, REC, t_end):
+        return self.lib.ptes_batch_kernel(F.ctypes.data, I.ctypes.data, REC.ctypes.data, float(t_end))
+
+
+def simulate_batch(sims, t_end: float, record=None, every: int = 1, lanes: int | None = None,
+                   on_nonfinite: str = "raise", keep_state: bool = False) -> list:
+    """Run every simulator to t_end in one batched kernel; [(Result, DivergenceError or None)].
+
+    lanes: the kernel's lane count (default len(sims); more pads with copies of the first);
+    on_nonfinite: 'raise' or 'warn' (a stopped lane's error is returned, never raised: the
+    other lanes' results are kept; 'warn' also warns it); 'ignore' is not offered in a batch.
+    keep_state: copy each lane's delay buffers back into its simulator too (by default only
+    the part of F before them: states, signals, parameters, time; a sweep needs no more)."""
+    sims = list(sims)
+    if not sims:
+        return []
+    if on_nonfinite not in ("raise", "warn"):
+        raise ValueError(f"on_nonfinite = {on_nonfinite!r}: a batch stops its lanes, 'raise' or 'warn'")
+    lanes = len(sims) if lanes is None else int(lanes)
+    if lanes < len(sims):
+        raise ValueError(f"lanes = {lanes} must be >= the {len(sims)} simulators")
+    keys = {batch_key(s) for s in sims}
+    if len(keys) != 1:
+        raise ValueError(f"simulate_batch: the simulators have {len(keys)} structures; group them (batch.group)")
+    t_end, every = float(t_end), int(every)
+    if every < 1:
+        raise ValueError(f"every = {every!r} must be an integer >= 1")
+    for s in sims:
+        if not math.isfinite(t_end) or t_end < s.t:
+            raise ValueError(f"t_end = {t_end!r} must be finite and >= the current time {s.t!r}")
+    need = lanes * lane_bytes(sims[0], t_end, record, every)
+    have = available_bytes()
+    if have is not None and need > 0.8 * have:
+        raise BatchMemoryError(f"a batch of {lanes} lanes needs {need / 2**20:.0f} MiB "
+                               f"({need / lanes / 2**20:.1f} MiB a lane); {have / 2**20:.0f} MiB are "
+                               "available: use fewer lanes (--batch)")
+    kern = batch_kernel(sims, lanes)
+    plans = []
+    for s in sims:
+        recs, rows, explicit = _recordings(s, t_end, record, every)
+        I, REC = recording_arrays(s.layout, s.I[:s.layout.orec + 1], recs, rows)
+        plans.append((recs, rows, explicit, I, REC))
+    pad = lanes - len(sims)
+    nF = sims[0].F.size
+    F = np.empty((nF + N_LANE_STATUS, lanes))
+    _columns(F, [s.F for s in sims] + [sims[0].F] * pad)
+    F[nF] = np.nan
+    F[nF + 1:] = 0.0
+    F[sims[0].layout.otf + T_CARRY_ON] = 0.0     # every lane stops at a non-finite state
+    I = np.empty((plans[0][3].size, lanes), dtype=np.int64)
+    _columns(I, [p[3] for p in plans] + [plans[0][3]] * pad)
+    REC = np.empty((plans[0][4].size, lanes))
+    _columns(REC, [p[4] for p in plans] + [plans[0][4]] * pad)
+    kern.run(F, I, REC, t_end)
+    out = []
+    head = s.layout.odb if not keep_state else nF
+    for k, s in enumerate(sims):
+        recs, rows, explicit = plans[k][:3]
+        s.F[:head] = F[:head, k]
+        s.I, s.REC = np.ascontiguousarray(I[:, k]), np.ascontiguousarray(REC[:, k])
+        t_stop = F[nF, k]
+        if t_stop == t_stop:                 # stopped: its rows before t_stop, as its own run
+            _drop_rows_from(s, recs, t_stop)
+            s.F[s.layout.otf + T_NOW] = t_stop
+        res = s._collect(recs, rows, explicit=explicit)
+        err = None
+        if t_stop == t_stop:
+            path, name = s.layout.state_label(int(F[nF + 1, k]))
+            err = DivergenceError(t_stop, path, name, float(F[nF + 2, k]), res)
+            res.meta["diverged"] = err
+            if on_nonfinite == "warn":
+                warnings.warn(str(err), DivergenceWarning, stacklevel=2)
+        out.append((res, err))
+    return out
+
+
+def _columns(out, arrays, block: int = 4096) -> None:
+    """out[:n, k] = arrays[k] for every k, a block of rows at a time (cache-friendly)."""
+    n = arrays[0].size
+    for a in range(0, n, block):
+        b = min(a + block, n)
+        out[a:b] = np.stack([x[a:b] for x in arrays], axis=1)
+
+
+def _drop_rows_from(sim, recs, t_stop):
+    """Keep a stopped lane's rows recorded before t_stop (the rows of its own run)."""
+    base = sim.layout.orec + 1
+    for r in range(len(recs)):
+        b = base + N_IREC * r
+        off, width, count = sim.I[b], sim.I[b + 1], sim.I[b + 4]
+        times = sim.REC[off: off + width * count: width]
+        sim.I[b + 4] = int(np.count_nonzero(times < t_stop))

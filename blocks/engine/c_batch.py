@@ -1,0 +1,176 @@
+"""Generate the batched C kernel: N lanes (parameter sets of one layout) advanced in lockstep.
+
+The batch is generated from the same description as the single kernel (c_codegen): the
+stage functions of stages.stage_functions, the step loop step_loop.run_steps and its
+helpers, every block function translated by c_translate. What differs is where the
+numbers live: structure of arrays. Entry j of lane l of F, I and REC is at [j * NL + l]
+(``PTES_NL`` = NL, a constant of the unit), so a lane's column is the single run's array
+with stride NL, and a translated function given the pointer F + l with the type
+``Arr(lanes=True)`` indexes it as [(j) * PTES_NL]. Every call that writes F, I or REC (a
+block function, a delay's read or commit, a loop helper, the recorder) runs in a loop over
+the lanes, innermost, for the compiler to vectorize; the loop's own reads (time, grid
+index, commits) see lane 0's, equal in every lane.
+
+Parameters that are the same in every lane (``uniform``: (offset, length) of a view in F
+-> its values, None where they differ) are compiled in as constants, so that work that
+depends only on them and on time (the oscillators of a shared omega) is the same in every
+lane and the C compiler computes it once per call instead of once per lane.
+
+A lane whose state goes non-finite is stopped as the single run stops (step_loop's
+_lane_stopped writes its time, the entry and its value after the lane's column,
+F[OLANE:OLANE + 3]); the other lanes go on. It keeps being advanced (on NaN), and its
+records after that time are dropped by the caller (blocks.engine.batch).
+
+    int ptes_batch_kernel(double *F, int64_t *I, double *REC, double t_end)
+    int ptes_batch_outputs(double t, double *F, int64_t *I)
+"""
+from __future__ import annotations
+
+import re
+
+from . import step_loop
+from .c_codegen import _head, helper_types
+from .c_translate import CTYPE, D, I64, OPAQUE, Arr, Extern, Unit
+from .c_types import c_double
+from .layout import N_TF, Layout
+from .runtime import record_row
+from .stages import Code, Slope, View, stage_functions
+
+BATCH_KERNEL = "int ptes_batch_kernel(double *F, int64_t *I, double *REC, double t_end)"
+BATCH_OUTPUTS = "int ptes_batch_outputs(double t, double *F, int64_t *I)"
+N_LANE_STATUS = 3            # time stopped (NaN: running), index of the entry, its value
+LANES = r"""
+/* the lane loops: no lane reads another's entries */
+#if defined(__clang__)
+#define PTES_LANES _Pragma("clang loop vectorize(assume_safety)")
+#elif defined(__GNUC__)
+#define PTES_LANES _Pragma("GCC ivdep")
+#else
+#define PTES_LANES
+#endif
+"""
+FL, IL = Arr(D, None, None, True), Arr(I64, None, None, True)
+_ELEMENT = re.compile(r"\b([FI])\[([^\[\]]+)\]")
+_BARE = re.compile(r"\bF\b(?!\s*\[)")
+
+
+def _lane_text(text: str, shared: dict) -> str:
+    """A Code text of the single kernel (F[k], I[k], F) on one lane's column FL. What is the
+    same in every lane is read as such: I (the delay rings, the commits: lane 0's), the time
+    slots (lane 0's) and a uniform parameter F[k] (its value, from ``shared``)."""
+    def element(m):
+        arr, idx = m.group(1), m.group(2).strip()
+        if arr == "I":
+            return f"I[({idx}) * PTES_NL]"
+        if idx.isdigit() and int(idx) in shared:
+            value = shared[int(idx)]
+            return f"F[({idx}) * PTES_NL]" if value is None else f"({c_double(value)})"
+        return f"FL[({idx}) * PTES_NL]"
+    return _ELEMENT.sub(element, _BARE.sub("FL", text))
+
+
+def _shared_entries(lay: Layout, uniform: dict) -> dict:
+    """Entry of F -> its value where it is a uniform parameter, None for the time slots
+    (the same in every lane, read from lane 0)."""
+    out = {lay.otf + k: None for k in range(N_TF)}
+    for (a, _n), values in uniform.items():
+        out.update({a + i: v for i, v in enumerate(values) if v is not None})
+    return out
+
+
+def _lane_type(t):
+    return Arr(t.elem, t.n, None, True) if isinstance(t, Arr) else t
+
+
+def _render(unit: Unit, fn, uniform: dict, shared: dict) -> list:
+    """One stage function of the batch: each call in a loop over the lanes. The locals and
+    arguments that are the same in every lane are computed before the loop."""
+    names = [n for n, _ in fn.params]
+    body = ["    int64_t lane;", "    " + " ".join(f"(void){n};" for n in names)]
+    head = ["double *FL = F + lane;", "(void)FL;"]
+    for n, t, expr in fn.locals:
+        text = _lane_text(expr, shared)
+        if "FL" in text:
+            head += [f"{CTYPE[t]} {n} = {text};", f"(void){n};"]
+        else:
+            body += [f"    const {CTYPE[t]} {n} = {text};", f"    (void){n};"]
+    for call in fn.calls:
+        codes, types, before = [], [], []
+        for a in call.args:
+            if isinstance(a, Code):
+                text = _lane_text(a.text, shared)
+                if "FL" not in text and not text.isidentifier():
+                    before.append(f"const {CTYPE[a.ctype]} ptes_a{len(before)} = {text};")
+                    text = f"ptes_a{len(before) - 1}"
+                codes.append(text)
+                types.append(_lane_type(a.ctype))
+            elif isinstance(a, View):
+                codes.append(f"FL + {a.a} * PTES_NL")
+                values = uniform.get((a.a, a.n)) if a.typed else None
+                types.append(Arr(D, a.n if a.typed else None, None, True, values))
+            elif isinstance(a, Slope):
+                codes.append(f"FL + (dxo + {a.a}) * PTES_NL")
+                types.append(Arr(D, a.n, None, True))
+            else:
+                types.append(a.ctype)
+        name, _ret = unit.function(call.fn, types, call.label)
+        if call.comment:
+            body.append(f"    /* {call.comment} */")
+        body += [f"    {'if (full) ' if call.start_only else ''}{{"] + [f"        {line}" for line in before]
+        body += ["        PTES_LANES", "        for (lane = 0; lane < PTES_NL; lane++) {"]
+        body += [f"            {line}" for line in head] + [f"            {name}({', '.join(codes)});",
+                                                           "        }", "    }"]
+    return [_head(fn), "{"] + body + ["    return 0;", "}", ""]
+
+
+def _wrapper(cname: str, inner: str, ret, types: list, stop: bool = False) -> list:
+    """A helper of the step loop over every lane; ``stop``: 1 when every lane has stopped."""
+    params, args = [], []
+    for k, t in enumerate(types):
+        if isinstance(t, Arr):
+            params.append(f"{CTYPE[t.elem]} *a{k}")
+            args.append(f"a{k} + lane")
+        else:
+            params.append(f"{CTYPE[t]} a{k}")
+            args.append(f"a{k}")
+    call = f"{inner}({', '.join(args)})"
+    if stop:
+        return [f"static int {cname}({', '.join(params)})", "{", "    int64_t lane, stopped = 0;",
+                "    PTES_LANES", "    for (lane = 0; lane < PTES_NL; lane++) stopped += " + call + ";",
+                "    return stopped == PTES_NL;", "}", ""]
+    return [f"static void {cname}({', '.join(params)})", "{", "    int64_t lane;", "    PTES_LANES",
+            f"    for (lane = 0; lane < PTES_NL; lane++) (void){call};", "}", ""]
+
+
+def generate_batch_c(lay: Layout, lanes: int, olane: int, uniform: dict | None = None,
+                     method: str = "rk4") -> str:
+    """The C source of the batched kernel of ``lanes`` lanes of this layout, whose single-run F
+    has ``olane`` entries (the lane's status follows them); ``uniform`` as the module says."""
+    if int(lanes) != lanes or lanes < 1:
+        raise ValueError(f"lanes = {lanes!r} must be an integer >= 1")
+    consts = dict(step_loop.bindings(lay, method), OLANE=int(olane))
+    unit = Unit()
+    fns = stage_functions(lay)
+    uniform = uniform or {}
+    shared = _shared_entries(lay, uniform)
+    stages = [line for fn in fns for line in _render(unit, fn, uniform, shared)]
+    types = helper_types(FL, IL)
+    wrappers, env = [], dict(consts, _evaluate_outputs=Extern("ptes_batch_outputs", I64),
+                             **{fn.name: Extern(f"ptes{fn.name}", I64) for fn in fns})
+    for name in step_loop.HELPERS:
+        inner = "_lane_stopped" if name == "_stopped" else name
+        cname, ret = unit.function(getattr(step_loop, inner), types[inner], f"step_loop.{inner}", consts)
+        wrappers += _wrapper(f"ptes_b{name}", cname, ret, types[inner], stop=name == "_stopped")
+        env[name] = Extern(f"ptes_b{name}", I64 if name == "_stopped" else None)
+    rec_types = [FL, IL, FL, I64, I64, I64, D]
+    rec = unit.function(record_row, rec_types, "record_row")[0]
+    wrappers += _wrapper("ptes_b_record_row", rec, None, rec_types)
+    env["_record_row"] = Extern("ptes_b_record_row", None)
+    run = unit.function(step_loop.run_steps, [FL, IL, FL, D, OPAQUE], "step_loop.run_steps", env)[0]
+    protos = [_head(fn) + ";" for fn in fns] + [line for line in wrappers if line.startswith("static ")]
+    protos = [p if p.endswith(";") else p + ";" for p in protos] + [f"{BATCH_KERNEL};", f"{BATCH_OUTPUTS};"]
+    entries = [BATCH_OUTPUTS, "{", "    return ptes_outputs(t, F, I, 1);", "}", "",
+               BATCH_KERNEL, "{", f"    return (int){run}(F, I, REC, t_end);", "}", ""]
+    return ("/* generated by blocks.engine.c_batch: the batched step kernel; do not edit */\n"
+            f"#define PTES_NL {int(lanes)}\n" + LANES
+            + unit.source("\n".join(protos) + "\n") + "\n" + "\n".join(stages + wrappers + entries))

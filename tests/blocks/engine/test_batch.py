@@ -1,0 +1,103 @@
+"""The batched C kernel (blocks.engine.c_batch, blocks.engine.batch): every lane is its single
+run, bit for bit; a lane that diverges stops as its single run stops; the others go on."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from blocks import Simulator
+from blocks.engine import batch
+from blocks.engine.backends import c_compiler_command
+from blocks.engine.divergence import DivergenceError
+
+pytestmark = [pytest.mark.skipif(c_compiler_command() is None, reason="no C compiler"),
+              pytest.mark.filterwarnings("ignore::blocks.engine.guards.NumericalGuardWarning")]
+
+T_END = 3.0
+RECORD = ["theta_hat", "Gamma"]
+EVERY = 50
+
+
+def _scalar():
+    from systems.studies.scenarios import get
+    return get("scalar")
+
+
+def _sims(points):
+    sc = _scalar()
+    out = []
+    for o in points:
+        p = sc.make_params(D=0.0, T_star=2.0, **o)
+        out.append(Simulator(sc.build(p), p.check_dt(sc.dt), backend="c"))
+    return out
+
+
+def _single(o):
+    sim = _sims([o])[0]
+    try:
+        return sim.simulate(T_END, record=RECORD, every=EVERY), None
+    except DivergenceError as err:
+        return err.result, err
+
+
+def _same(a, b):
+    assert np.array_equal(a.t, b.t)
+    for c in RECORD:
+        assert a[c].tobytes() == b[c].tobytes(), c
+
+
+def test_64_varied_lanes_are_their_single_runs_one_diverges():
+    # a, omega and theta0 vary per lane; a = 0.2 with omega = 500 blows up (test_sweep)
+    points = [dict(a=0.2 + 0.6 * (k % 8) / 7, omega=500.0 + 250.0 * (k // 8 % 3), theta0=-1.0 + 0.03 * k)
+              for k in range(64)]
+    points[5] = dict(a=0.2, omega=500.0, theta0=points[5]["theta0"])
+    out = batch.simulate_batch(_sims(points), T_END, record=RECORD, every=EVERY)
+    stopped = 0
+    for o, (res, err) in zip(points, out):
+        ref, ref_err = _single(o)
+        _same(res, ref)
+        assert (err is None) == (ref_err is None)
+        if err is not None:
+            stopped += 1
+            assert (err.t, err.block, err.state, err.value) == (ref_err.t, ref_err.block, ref_err.state,
+                                                                ref_err.value)
+            assert str(err) == str(ref_err) and res.meta["diverged"] is err
+    assert stopped >= 1 and stopped < 64
+
+
+def test_shared_parameters_are_compiled_in_and_padding_lanes_are_dropped():
+    points = [dict(a=0.3 + 0.05 * k, theta0=0.1 * k) for k in range(5)]      # omega the same in all
+    sims = _sims(points)
+    out = batch.simulate_batch(sims, 1.0, record=RECORD, every=EVERY, lanes=8)
+    assert len(out) == 5
+    src = batch.batch_kernel(sims, 8).source
+    assert "#define PTES_NL 8" in src and "? " in src          # a uniform entry's table lookup
+    for o, (res, err) in zip(points, out):
+        ref = _sims([o])[0].simulate(1.0, record=RECORD, every=EVERY)
+        _same(res, ref)
+        assert err is None
+    # each simulator holds its lane's final state and time, as after its own run
+    ref = _sims([points[2]])[0]
+    ref.simulate(1.0, record=RECORD, every=EVERY)
+    assert sims[2].t == ref.t and np.array_equal(sims[2].F[:ref.layout.odb], ref.F[:ref.layout.odb])
+
+
+def test_bad_batches_are_refused(monkeypatch):
+    sc = _scalar()
+    a = _sims([dict(a=0.3)])[0]
+    other = Simulator(sc.build(sc.make_params(a=0.3)), 1e-4, backend="c")    # D > 0: other delays
+    with pytest.raises(ValueError, match="2 structures; group them"):
+        batch.simulate_batch([a, other], 0.1)
+    assert batch.group([a, other, a]) == [[0, 2], [1]]
+    with pytest.raises(ValueError, match="lanes = 1 must be >= the 2 simulators"):
+        batch.simulate_batch([a, a], 0.1, lanes=1)
+    with pytest.raises(ValueError, match="on_nonfinite = 'ignore'"):
+        batch.simulate_batch([a], 0.1, on_nonfinite="ignore")
+    need = batch.lane_bytes(a, 100.0, RECORD, EVERY)
+    assert need > 8 * a.F.size
+    monkeypatch.setattr(batch, "available_bytes", lambda: 10 * need)
+    with pytest.raises(batch.BatchMemoryError, match=r"a batch of 64 lanes needs \d+ MiB .* MiB a lane"):
+        batch.simulate_batch([a], 100.0, RECORD, EVERY, lanes=64)
+    assert math.isfinite(a.t) and a.t == 0.0                   # refused before anything ran
