@@ -185,11 +185,14 @@ class FMIMachine(StateRules, RuleBasedStateMachine):
     def _check_logged(self, label, status, since):
         """Every message of the call is logged with the status it returns, in that status's
         category (logAll for fmi2OK; a pythonfmu FMU's doStep cannot say fmi2Warning: its warnings
-        come with fmi2OK in logStatusWarning)."""
+        come with fmi2OK in logStatusWarning; after a refusal pythonfmu adds a fatal line of its own,
+        without a category)."""
         for st_, cat, msg in self.inst.log[since:]:
             CTX.logged[(STATUS.get(status, str(status)), STATUS.get(st_, str(st_)), cat)] += 1
             assert st_ == status, f"{label} returned {STATUS.get(status)} but logged {STATUS.get(st_)}: {msg[:300]}"
             expected = {"logAll", "logStatusWarning"} if status == OK else {f"logStatus{STATUS[status]}"}
+            if status == FATAL and CTX.kind == "python":
+                expected.add("")     # pythonfmu's own line after a raise ("Fatal py exception ...")
             assert cat in expected, f"{label}: status {STATUS[status]} logged in category {cat!r}: {msg[:300]}"
 
     # --- rules ------------------------------------------------------------------------
