@@ -19,7 +19,6 @@ from blocks.lti_system import LTISystem
 from blocks.washout import Washout, washout_gain, washout_phase
 from systems.algorithms.khv_scalar import closed_loop, khv_controller
 from systems.algorithms.plant_loops import hammerstein_loop
-from systems.params.loops import ScalarKHVLoop
 from systems.params.nonquadratic import LinexKHVLoop
 from systems.params.plant_gains import multivar_plant_gains, plant_gains, scalar_demodulation_of
 from systems.params.plant_lag import LagKHV
@@ -133,7 +132,8 @@ def test_multivar_plant_gains_at_the_sum_and_difference_frequencies():
 
 
 @pytest.mark.parametrize("sys, match", [
-    (control.tf([[[1.0]], [[1.0]]], [[[1.0, 1.0]], [[1.0, 2.0]]]), r"2 output\(s\): the plant's linear part must be SISO"),
+    (control.tf([[[1.0]], [[1.0]]], [[[1.0, 1.0]], [[1.0, 2.0]]]),
+     r"2 output\(s\): the plant's linear part must be SISO"),
     (control.tf([1.0], [1.0, -1.0]), r"pole\(s\) \[1\] with Re >= 0: the plant's linear part must be stable"),
     (control.tf([1.0, 0.0, 1.0], [1.0, 1.0]), r"improper \(numerator degree 2 > denominator degree 1\)"),
     (control.tf([1.0], [1.0, 1.0], 0.1), r"sys.dt = 0.1: the plant's linear part must be continuous-time"),
