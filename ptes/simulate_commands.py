@@ -6,7 +6,7 @@
     ptes scenarios [--markdown]
     ptes sweep SCENARIO --vary NAME=SPEC [--vary ...] [--set NAME=VALUE]... [--samples N --seed S]
                [--t-end S] [--dt S] [--record-every S] [--band B] [--workers N | --dask ADDRESS]
-               [--backend c|numba|python] --out FILE.csv [--plot FILE.png] [--resume] [--quiet]
+               [--backend c|numba|python] [--batch N] --out FILE.csv [--plot FILE.png] [--resume] [--quiet]
 
 The scenario names, their parameters and the --set help all come from the
 scenario registry and the parameter declarations (systems.params.declare).
@@ -90,7 +90,7 @@ def cmd_sweep(args) -> int:
         res = sweep(args.scenario, args.vary, args.set, samples=args.samples, seed=args.seed,
                     t_end=args.t_end, dt=args.dt, record_every=args.record_every, band=args.band,
                     workers=args.workers, dask=args.dask, out=args.out, resume=args.resume,
-                    progress=bar, backend=args.backend, plot=args.plot)
+                    progress=bar, backend=args.backend, plot=args.plot, batch=args.batch)
     finally:
         if bar is not None:
             bar.close()
@@ -169,6 +169,8 @@ def register(sub) -> None:
     where.add_argument("--dask", default=None, metavar="ADDRESS",
                        help="run on a dask.distributed scheduler, e.g. tcp://127.0.0.1:8786")
     sw.add_argument("--backend", default=None, choices=BACKENDS, help="kernel, as in ptes simulate")
+    sw.add_argument("--batch", type=int, default=None, metavar="N",
+                    help="points advanced together in one C kernel (default 64; 1: one run at a time)")
     sw.add_argument("--out", required=True, metavar="FILE.csv",
                     help="the table, a row appended as each run finishes ('-': stdout at the end)")
     sw.add_argument("--plot", default=None, metavar="FILE.png",

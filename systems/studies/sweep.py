@@ -21,6 +21,7 @@ import math
 import os
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +31,7 @@ from blocks.engine.backends import resolve as resolve_backend
 
 from systems.studies import sweep_status
 from systems.studies.cli_tools import check_input_path
+from systems.studies.sweep_batch import DEFAULT_BATCH, check_batch, tasks as batch_tasks
 from systems.studies.sweep_run import METRICS, Job, execute
 from systems.studies.sweep_spec import PHASES, Plan, make_plan
 
@@ -176,13 +178,14 @@ def _as_list(items) -> list:
 def sweep(scenario: str, vary, set=(), samples: int | None = None, seed: int | None = None,
           t_end: float | None = None, dt: float | None = None, record_every: float | None = None,
           band: float = 1e-2, workers: int | None = None, dask=None, out=None, resume: bool = False,
-          progress=None, backend: str | None = None, plot=None) -> SweepResult:
+          progress=None, backend: str | None = None, plot=None, batch: int | None = None) -> SweepResult:
     """Run the sweep and return its table (see the module docstring).
 
     vary: ["NAME=SPEC", ...] (or {NAME: SPEC}); set: ["NAME=VALUE", ...] (or a dict of
     strings) fixed for every run; workers: local processes (default: all cores; 1: this
     process); dask: a scheduler address or a distributed.Client instead; progress(done, total);
-    plot: a PNG written at the end (checked to be plottable before any run)."""
+    plot: a PNG written at the end (checked to be plottable before any run); batch: the lanes
+    of a batched C kernel (default sweep_batch.DEFAULT_BATCH; 1: one run at a time)."""
     wall = time.perf_counter()
     backend = resolve_backend(backend)      # None: C where a compiler is found, else numba
     sc = sweep_scenario(scenario)
@@ -194,6 +197,7 @@ def sweep(scenario: str, vary, set=(), samples: int | None = None, seed: int | N
     workers = (os.cpu_count() or 1) if workers is None else workers
     if int(workers) != workers or workers < 1:
         raise ValueError(f"--workers {workers!r} must be an integer >= 1")
+    batch = check_batch(DEFAULT_BATCH if batch is None else batch)
     if resume and (out is None or str(out) == "-"):
         raise ValueError("--resume needs --out FILE.csv (the file of the sweep to go on with)")
     kinds = {d.name: d.kind for d in sc.parameters()}
@@ -229,7 +233,7 @@ def sweep(scenario: str, vary, set=(), samples: int | None = None, seed: int | N
             progress(len(rows), total)
 
     try:
-        execute(jobs, on_row, int(workers), dask)
+        execute(jobs, on_row, int(workers), dask, partial(batch_tasks, batch=batch))
     finally:
         if fh is not None:
             fh.close()
@@ -244,7 +248,7 @@ def sweep(scenario: str, vary, set=(), samples: int | None = None, seed: int | N
                      f"(t_end = {t_end:g} s{fixed}; backend {backend})",
             "units": _units(sc, plan),
             "scenario": sc.name, "plan": plan, "t_end": t_end, "band": float(band),
-            "backend": backend, "resumed": len(done), "wall_s": time.perf_counter() - wall}
+            "backend": backend, "batch": batch, "resumed": len(done), "wall_s": time.perf_counter() - wall}
     res = SweepResult(np.array(order, dtype=float), cols, meta)
     if stream:
         res.to_csv(out)                              # in run order

@@ -158,30 +158,47 @@ def shapes(jobs) -> list:
     return out
 
 
-def execute(jobs, on_row, workers: int = 1, dask=None) -> None:
-    """Run ``jobs``, calling ``on_row(row)`` in this process as each finishes.
+def run_points(jobs) -> list:
+    """The rows of a task of one run at a time (--batch 1)."""
+    return [run_point(job) for job in jobs]
+
+
+def one_point_tasks(jobs, workers: int) -> tuple:
+    """(function, [list of jobs]) of the tasks of one run at a time: one point each."""
+    return run_points, [[job] for job in jobs]
+
+
+def execute(jobs, on_row, workers: int = 1, dask=None, tasks=one_point_tasks) -> None:
+    """Run ``jobs``, calling ``on_row(row)`` in this process as each finishes (a batch's rows
+    when its batch finishes: a worker that dies mid-batch loses none of them to a half-written
+    table, ``--resume`` runs them again).
 
     workers = 1 and no dask: in this process. dask: an address (tcp://host:port) or a
     distributed.Client; the scheduler reruns the tasks of a lost worker, and a task lost
-    for good gives a row with status 'lost' (``--resume`` runs it again)."""
+    for good gives a row with status 'lost' for each of its points (``--resume`` runs them
+    again). tasks(jobs, workers): (function, [list of jobs]) of the tasks, one point each
+    by default (sweep_batch.tasks: batches)."""
     jobs = list(jobs)
     if not jobs:
         return
     warm(shapes(jobs))                # parent: compile once, fill the disk cache
     if dask is not None:
-        return _execute_dask(jobs, on_row, dask)
+        return _execute_dask(jobs, tasks, on_row, dask)
+    fn, work = tasks(jobs, workers)
     if workers <= 1:
-        for job in jobs:
-            on_row(run_point(job))
+        for part in work:
+            for row in fn(part):
+                on_row(row)
         return
     method = "fork" if sys.platform == "linux" else "spawn"
     ctx = multiprocessing.get_context(method)
     pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx,
                                initializer=_worker_start, initargs=(shapes(jobs),))
     try:
-        futures = [pool.submit(run_point, job) for job in jobs]
+        futures = [pool.submit(fn, part) for part in work]
         for fut in as_completed(futures):
-            on_row(fut.result())
+            for row in fut.result():
+                on_row(row)
     except BrokenProcessPool as exc:
         raise WorkerDied(f"a sweep worker process died ({exc}); the finished rows are kept: "
                          "run the same command with --resume") from None
@@ -193,7 +210,7 @@ def execute(jobs, on_row, workers: int = 1, dask=None) -> None:
     pool.shutdown(wait=True)
 
 
-def _execute_dask(jobs, on_row, dask) -> None:
+def _execute_dask(jobs, tasks, on_row, dask) -> None:
     try:
         from distributed import Client, as_completed as dask_completed
     except ImportError:
@@ -208,13 +225,15 @@ def _execute_dask(jobs, on_row, dask) -> None:
         client = dask
     try:
         client.run(warm, shapes(jobs))            # every worker: load or compile the kernels
-        futures = {client.submit(run_point, job, pure=False): job for job in jobs}
+        fn, work = tasks(jobs, len(client.scheduler_info().get("workers", {})) or 1)
+        futures = {client.submit(fn, part, pure=False): part for part in work}
         for fut in dask_completed(futures):
             try:
-                row = fut.result()
+                rows = fut.result()
             except Exception as exc:             # KilledWorker after the scheduler's retries
-                row = failed_row(futures[fut].index, *sweep_status.of_error(exc, lost=True))
-            on_row(row)
+                rows = [failed_row(job.index, *sweep_status.of_error(exc, lost=True)) for job in futures[fut]]
+            for row in rows:
+                on_row(row)
     finally:
         if own:
             client.close()

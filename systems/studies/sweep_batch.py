@@ -1,0 +1,121 @@
+"""A sweep's points in the lanes of batched C kernels (blocks.engine.batch): the rows of run_point.
+
+    rows = run_batch(jobs, lanes=64)      # one row per job, as run_point gives it
+
+Each job's parameter set is made and checked first: an invalid point is its row at once and
+enters no batch. The others are grouped by the structure of their diagram (batch.group: the
+layout's key and the delay rings), and each group runs in batches of at most ``lanes``
+(fewer where the memory available asks for it); a batch records theta_hat and Gamma, the
+rows are measured from each lane's records (sweep_run.metrics), and the records are dropped
+before the next batch. A lane that diverged is the row of a DivergenceError, as its own run.
+"""
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from functools import partial
+
+from systems.studies import sweep_status
+from systems.studies.sweep_run import RECORD, Job, failed_row, metrics, one_point_tasks
+
+#: lanes of a batch when --batch is not given (benchmarks/bench_sweep.py, docs/performance.md)
+DEFAULT_BATCH = 64
+
+
+def check_batch(batch) -> int:
+    """--batch as an integer >= 1 (ValueError naming the value and the bound otherwise)."""
+    if isinstance(batch, bool) or not isinstance(batch, (int, float)) or int(batch) != batch or batch < 1:
+        raise ValueError(f"--batch {batch!r} must be an integer >= 1 (1: one run at a time)")
+    return int(batch)
+
+
+def _prepared(job: Job):
+    """(simulator, params, every) of a job, or the row of a point refused before it runs."""
+    from blocks import Simulator
+
+    from systems.studies.scenarios import decimation, get
+
+    try:
+        sc = get(job.scenario)
+        p = sc.make_params(**job.overrides)
+        dt = p.check_dt(sc.dt if job.dt is None else job.dt)
+        every = decimation(sc.record_every if job.record_every is None else job.record_every, dt)
+        return Simulator(sc.build(p), dt, backend="c"), p, every
+    except Exception as exc:
+        return failed_row(job.index, *sweep_status.of_error(exc))
+
+
+def _row(job, sim, p, res, err, wall):
+    if err is not None:
+        row = failed_row(job.index, *sweep_status.of_error(err))
+        row["prescribed_time"] = float(p.settle.theta)
+    else:
+        row = {"run": job.index, **metrics(res, p, job.band), "status": "", "message": ""}
+        row["status"], row["message"] = sweep_status.of_run(sim)
+        if row["status"] == "diverged":
+            row.update({m: math.nan for m in ("theta_err", "Gamma_err", "settle_time")})
+    row["wall_s"] = wall
+    return row
+
+
+def lanes_that_fit(sim, t_end: float, every: int, lanes: int) -> int:
+    """``lanes``, or fewer where a batch of them would not fit half of the memory available."""
+    from blocks.engine.batch import available_bytes, lane_bytes
+
+    have = available_bytes()
+    if have is None:
+        return lanes
+    per = lane_bytes(sim, t_end, RECORD, every)
+    return max(1, min(lanes, int(0.5 * have // per)))
+
+
+def _pow2(n: int) -> int:
+    """The least power of two >= n (a short batch pads to it: a handful of kernel sizes)."""
+    return 1 << max(0, (int(n) - 1).bit_length())
+
+
+def chunks(jobs, size: int) -> list:
+    """The jobs in order, in lists of at most ``size`` (what one task of a worker runs)."""
+    jobs = list(jobs)
+    return [jobs[k:k + size] for k in range(0, len(jobs), size)]
+
+
+def tasks(jobs, workers: int, batch: int = DEFAULT_BATCH) -> tuple:
+    """(function, [list of jobs]) of a sweep's tasks: a batch each (run_batch), the jobs shared
+    among the workers; one point each for --batch 1 or a backend other than C."""
+    jobs = list(jobs)
+    if batch <= 1 or any(job.backend != "c" for job in jobs):
+        return one_point_tasks(jobs, workers)
+    size = max(1, min(batch, math.ceil(len(jobs) / max(workers, 1))))
+    return partial(run_batch, lanes=batch), chunks(jobs, size)
+
+
+def run_batch(jobs, lanes: int = DEFAULT_BATCH) -> list:
+    """The rows of ``jobs`` (one each, in no particular order), run in batches of lanes."""
+    from blocks.engine.batch import group, simulate_batch
+    from systems.studies.guards import NumericalGuardWarning
+
+    jobs, rows, ready = list(jobs), [], []
+    for job in jobs:
+        got = _prepared(job)
+        if isinstance(got, dict):
+            rows.append(got)
+        else:
+            ready.append((job, *got))
+    for members in group([r[1] for r in ready]):
+        todo = [ready[k] for k in members]
+        while todo:
+            job0, sim0, _p, every = todo[0]
+            n = lanes_that_fit(sim0, job0.t_end, every, min(lanes, _pow2(len(todo))))
+            part, todo = todo[:n], todo[n:]
+            wall = time.perf_counter()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", NumericalGuardWarning)
+                out = simulate_batch([r[1] for r in part], job0.t_end, RECORD, every, lanes=n,
+                                     on_nonfinite="raise")
+            wall = (time.perf_counter() - wall) / len(part)
+            for (job, sim, p, _e), (res, err) in zip(part, out):
+                rows.append(_row(job, sim, p, res, err, wall))
+            del out
+    return rows

@@ -1,0 +1,52 @@
+"""Sweeps in batches (systems.studies.sweep_batch): the rows of --batch N are those of
+--batch 1, an invalid point is its own row outside any batch, a diverged lane its row."""
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from ptes import cli
+from systems.studies.sweep import sweep
+from systems.studies.sweep_batch import check_batch, chunks
+
+SET = ["D=0", "T_star=2"]
+
+
+def _rows(res):
+    return [[str(v) for v in (res[c][k] for c in res.columns if c != "wall_s")] for k in range(res.t.size)]
+
+
+def test_batch_rows_are_the_rows_of_one_run_at_a_time(tmp_path):
+    # a = 0.2 with omega = 500 diverges (test_sweep); a = 1.5 is invalid (0 < a < 1)
+    vary = ["a=0.2;0.5;1.5;0.8", "omega=500;1000", "theta0=-0.5;0.5"]
+    one = sweep("scalar", vary, SET, t_end=3.0, backend="c", workers=1, batch=1)
+    many = sweep("scalar", vary, SET, t_end=3.0, backend="c", workers=1, batch=8,
+                 out=tmp_path / "b.csv")
+    assert _rows(many) == _rows(one)
+    st = list(many["status"])
+    assert st.count("invalid") == 4 and "diverged" in st and "ok" in st
+    k = st.index("diverged")
+    assert many["message"][k].startswith("at t = ") and many["prescribed_time"][k] == 2.0
+    assert math.isnan(many["theta_err"][k])
+    assert (tmp_path / "b.csv").read_text().count("\n") == 1 + 16
+
+
+def test_bad_batch_values_exit_2(capsys):
+    for bad in (0, -3, 2.5, "8", True):
+        with pytest.raises(ValueError, match=r"--batch .* must be an integer >= 1"):
+            check_batch(bad)
+    assert check_batch(64) == 64 and check_batch(1.0) == 1
+    for arg in ("0", "-1", "x"):
+        argv = ["sweep", "scalar", "--vary", "a=0.5", "--batch", arg, "--out", "-", "--quiet"]
+        try:
+            code = cli.main(argv)
+        except SystemExit as exc:             # argparse: not an integer
+            code = exc.code
+        assert code == 2
+        assert "--batch" in capsys.readouterr().err
+
+
+def test_chunks_keep_every_point_once():
+    parts = chunks(range(10), 4)
+    assert parts == [[0, 1, 2, 3], [4, 5, 6, 7], [8, 9]]
