@@ -1,6 +1,7 @@
 """Benchmark: runs per second of `ptes sweep` on the scalar example (t_end = 100 s, dt = 1e-4).
 
     python benchmarks/bench_sweep.py [--runs 6] [--backend numba|c] [--t-end 100]
+    python benchmarks/bench_sweep.py --batches 1,4,16,64,256 [--t-end 10] [--runs 16]
 
 Four ways to make the same runs (a over [0.4, 0.7], one diagram shape; the kernel is
 built before any timing):
@@ -10,6 +11,11 @@ built before any timing):
   dask     sweep(dask=client) on a LocalCluster of 2 single-threaded worker processes
            on 127.0.0.1 (the cluster's start-up and the first kernel load in each
            worker are not timed: a long-lived cluster pays them once)
+With --batches 1,4,16,64,256: runs/s per core (sweep(workers=1), one process) of the
+batched C kernel at each batch size against --batch 1 in the same run, for the scalar
+example (theta0 and a varied, omega shared; then omega varied per lane too) and the
+multivariable one (a and T_star; then omega per lane), over --t-end (default 10 s here).
+
 Prints runs/s; busy: the time the workers spent in runs over workers x wall time (1: the
 sweep machinery costs nothing between runs; below 1 on a loaded machine the workers
 wait for a core too); the parallel efficiency at 2 workers (rate(2) / (2 rate(1)), target
@@ -40,7 +46,11 @@ def main(argv=None):
     ap.add_argument("--runs", type=int, default=8)
     ap.add_argument("--t-end", type=float, default=100.0)
     ap.add_argument("--backend", default="numba", choices=("numba", "c"))
+    ap.add_argument("--batches", default=None, metavar="B1,B2,...",
+                    help="batch sizes to time against --batch 1 (the batched kernel's table)")
     args = ap.parse_args(argv)
+    if args.batches:
+        return batch_table(args)
     os.environ["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))
 
     from blocks import Simulator
@@ -93,6 +103,45 @@ def main(argv=None):
     if "dask" in times:
         print(f"Dask overhead against 2 local workers: {100 * (times['dask'] / times['2 workers'] - 1):+.1f} % "
               "(target <= 10 %)")
+
+
+CASES = (("scalar", "omega shared", ["theta0=-6:-4", "a=0.3:0.7"]),
+         ("scalar", "omega per lane", ["theta0=-6:-4", "a=0.3:0.7", "omega=900:1100"]),
+         ("multivar", "omega shared", ["a=0.3:0.7", "T_star=25:35"]),
+         ("multivar", "omega per lane", ["a=0.3:0.7", "T_star=25:35", "omega=8:12"]))
+
+
+def batch_table(args) -> None:
+    """runs/s per core of --batch B against --batch 1, in this process, side by side."""
+    from blocks.engine.batch import lane_bytes
+    from systems.studies.sweep import sweep
+    from systems.studies.sweep_run import RECORD
+
+    sizes = [int(b) for b in args.batches.split(",")]
+    t_end = args.t_end if args.t_end != 100.0 else 10.0
+    print(f"batched kernels: runs/s per core, t_end = {t_end:g} s (dt = 1e-4), {os.cpu_count()} cores, "
+          f"load {os.getloadavg()[0]:.2f}")
+    for scenario, label, vary in CASES:
+        def rate(batch, n):
+            kw = dict(samples=n, seed=0, t_end=t_end, backend="c", workers=1, batch=batch)
+            sweep(scenario, vary, **dict(kw, t_end=1e-3))       # the same points: kernels built
+            t = time.perf_counter()
+            sweep(scenario, vary, **kw)
+            return n / (time.perf_counter() - t)
+
+        base = rate(1, args.runs)
+        cells = []
+        for b in sizes:
+            r = base if b == 1 else rate(b, max(b, args.runs))
+            cells.append(f"{b}: {r:6.2f} ({r / base:4.1f}x)")
+        print(f"  {scenario:8s} {label:14s} --batch 1 {base:6.2f} runs/s | " + " | ".join(cells))
+    from blocks import Simulator
+    from systems.studies.scenarios import get
+    for scenario in ("scalar", "multivar"):
+        sc = get(scenario)
+        p = sc.make_params()
+        sim = Simulator(sc.build(p), p.check_dt(sc.dt), backend="c")
+        print(f"  memory per lane, {scenario} over 100 s: {lane_bytes(sim, 100.0, RECORD, 100) / 2**20:.1f} MiB")
 
 
 if __name__ == "__main__":

@@ -59,6 +59,15 @@ def _row(job, sim, p, res, err, wall):
     return row
 
 
+def _single(sim, t_end, every):
+    from blocks.engine.divergence import DivergenceError
+
+    try:
+        return sim.simulate(t_end, record=RECORD, every=every), None
+    except DivergenceError as err:
+        return err.result, err
+
+
 def lanes_that_fit(sim, t_end: float, every: int, lanes: int) -> int:
     """``lanes``, or fewer where a batch of them would not fit half of the memory available."""
     from blocks.engine.batch import available_bytes, lane_bytes
@@ -112,8 +121,11 @@ def run_batch(jobs, lanes: int = DEFAULT_BATCH) -> list:
             wall = time.perf_counter()
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", NumericalGuardWarning)
-                out = simulate_batch([r[1] for r in part], job0.t_end, RECORD, every, lanes=n,
-                                     on_nonfinite="raise")
+                if len(part) == 1:        # alone: the single kernel (a batch of one compiles its values in)
+                    out = [_single(part[0][1], job0.t_end, every)]
+                else:
+                    out = simulate_batch([r[1] for r in part], job0.t_end, RECORD, every, lanes=n,
+                                         on_nonfinite="raise")
             wall = (time.perf_counter() - wall) / len(part)
             for (job, sim, p, _e), (res, err) in zip(part, out):
                 rows.append(_row(job, sim, p, res, err, wall))
