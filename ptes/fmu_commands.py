@@ -127,7 +127,7 @@ def register(sub) -> None:
     b.add_argument("--fmi", type=int, choices=(2, 3), default=2,
                    help="FMI version: 2 (default) or 3 (FMI 3.0, with --target c; docs/fmu.md section 12)")
     b.add_argument("--platforms", default="native", metavar="native|all|LIST",
-                   help="binaries of the C FMUs: native (this host, its cc; default), all (linux64, "
+                   help="binaries of the C FMUs: native (this host, its C compiler; default), all (linux64, "
                         "win64, darwin64: cross-compiled, glibc 2.17, macOS 10.13/11.0) or a comma list "
                         "of linux64, win64, darwin64, x86_64-darwin, aarch64-darwin, native "
                         "(docs/fmu.md section 11)")
