@@ -182,3 +182,35 @@ def test_without_any_compiler_exit_2_before_any_work(tmp_path):
             assert how in message, (how, message)
     assert proc.stdout.splitlines()[-1] == "work []"
     assert not out.exists()
+
+
+FAKE_ZIG = """#!/bin/sh
+# writes the -o file and, as zig's windows-gnu linker does, a PDB and an import library beside it
+while [ $# -gt 0 ]; do
+    if [ "$1" = "-o" ]; then out="$2"; fi
+    shift
+done
+printf 'MZ' > "$out"
+printf 'pdb' > "${out%.dll}.pdb"
+printf 'lib' > "$(dirname "$out")/Model_model.lib"
+"""
+
+
+def test_only_the_library_reaches_binaries(monkeypatch, tmp_path):
+    """What a linker writes beside the library (zig's windows-gnu PDB and import library) stays
+    out of the FMU's binaries/ folder: each library is linked in a folder of its own."""
+    from fmu_build.cgen import toolchain
+
+    zig = tmp_path / "zig"
+    zig.write_text(FAKE_ZIG)
+    zig.chmod(0o755)
+    monkeypatch.setattr(toolchain, "zig_command", lambda: (str(zig), "cc"))
+    real = shutil.which
+    monkeypatch.setattr(toolchain.shutil, "which", lambda name, **k: None if name == toolchain.MINGW else real(name, **k))
+    (tmp_path / "m.c").write_text("int x;\n")
+    target, = toolchain.parse_platforms("win64")
+    assert target.compiler()[:4] == [str(zig), "cc", "-target", "x86_64-windows-gnu"]
+    written = toolchain.write_binaries([tmp_path / "m.c"], tmp_path / "fmu", "Model", [target])
+    assert written == [tmp_path / "fmu" / "binaries" / "win64" / "Model.dll"]
+    assert sorted(p.name for p in (tmp_path / "fmu").rglob("*") if p.is_file()) == ["Model.dll"]
+    assert written[0].read_bytes() == b"MZ"
