@@ -265,8 +265,6 @@ def test_platforms_option_names_and_errors(tmp_path):
 
 
 def test_cli_builds_the_named_platforms(tmp_path):
-    import zipfile
-
     from ptes.cli import main
 
     assert main(["fmu", "build", "--target", "c", "--platforms", "win64,aarch64-darwin", "--model",
