@@ -47,9 +47,10 @@ def fmu_dir(tmp_path_factory) -> Path:
 SSP_STOP = 100.0                  # the SSP's default experiment
 
 
-@pytest.fixture(scope="session", autouse=True)
+@pytest.fixture(scope="session")
 def libcosim_background(fmu_dir, tmp_path_factory):
-    """Start the libcosim run of KHVClosedLoop.ssp at once; test_ssp collects it at the end."""
+    """Start the libcosim run of KHVClosedLoop.ssp (as test_ssp begins); test_ssp collects it at
+    the end. Not autouse: a run of other files starts neither it nor the Python FMUs' build."""
     import subprocess
 
     out = tmp_path_factory.mktemp("libcosim") / "run.npz"

@@ -4,7 +4,7 @@ libcosim runs the SSP's default experiment as it is: 0 to 100 s, communication
 step 1e-4 s (the osp:FixedStepAlgorithm annotation), with the checks of the
 master's run (test_cosim): |theta_hat - 2| < 1e-3 on [50, 100] s, |Gamma + 1.25|
 < 1e-3 on [25, 37] s, within 1e-3 of the native run; it runs in a child process
-started at the beginning of the session (conftest.py), next to the other tests.
+(conftest.py) started as this module begins, next to its other tests.
 fmpy's Python loop costs about 0.1 ms a step here, so its run takes the SSP's start
 time and step but stops at FMPY_STOP: the paper's values are checked once per master
 (libcosim here, the project's master in test_cosim), and fmpy's run must match the
@@ -21,6 +21,7 @@ from fmu_build.host.ssp import NS, read_ssp
 from fmu_helpers import same_times
 
 FMPY_STOP = 10.0                  # s: two delays D = 5 s
+pytestmark = pytest.mark.usefixtures("libcosim_background")     # libcosim's run starts first
 
 
 def test_ssp_is_a_plain_ssp10_archive_with_a_default_experiment(fmu_dir):
