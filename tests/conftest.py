@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import pytest
@@ -70,16 +71,29 @@ def tank_class():
 # --- parallel runs (pytest-xdist, ``make test`` runs ``-n 2 --dist loadgroup``) ----------------
 #: folders whose session fixtures build FMUs (and start libcosim's background run): one worker each
 _ONE_WORKER = ("fmu_build", "reliability")
+#: the session fixture that builds the Python FMUs of tests/fmu_build (with their references)
+_PYTHON_FMUS = "fmu_dir"
+
+
+@lru_cache(maxsize=None)
+def _text(path) -> str:
+    return path.read_text(encoding="utf-8")
 
 
 def pytest_collection_modifyitems(config, items):
     """Each test joins an xdist group: its folder for the FMU folders (their FMUs are built once),
-    else its file (module fixtures are computed once). Without xdist the marks do nothing."""
+    else its file (module fixtures are computed once). tests/fmu_build/ is two groups: the files
+    that use its Python FMUs, and the others (C FMUs and own builds only), so that each worker
+    builds only the FMUs its group needs. Without xdist the marks do nothing."""
     root = config.rootpath / "tests"
+    python_files = {item.path for item in items if _PYTHON_FMUS in getattr(item, "fixturenames", ())
+                    or f'"{_PYTHON_FMUS}"' in _text(item.path)}     # request.getfixturevalue("fmu_dir")
     for item in items:
         try:
             rel = item.path.relative_to(root)
         except ValueError:              # a test file outside tests/
             continue
         group = rel.parts[0] if rel.parts[0] in _ONE_WORKER else rel.as_posix()
+        if group == "fmu_build" and item.path not in python_files:
+            group = "fmu_build/no-python-fmus"
         item.add_marker(pytest.mark.xdist_group(group))
