@@ -90,7 +90,7 @@ def native(spec: dict) -> dict:
         sim.advance(sim.t, h)
         if (sim.grid_index - k0) % chunk == 0:
             probe.sample()
-    return probe.result(steps=warm + sim.grid_index - k0 + 1000, t=sim.t,
+    return probe.result(steps=warm + sim.grid_index - k0 + 1000, warm_steps=warm + 1000, t=sim.t,
                         theta_hat=float(sim.signal("theta_hat")[0]))
 
 
@@ -135,7 +135,7 @@ def fmu(spec: dict) -> dict:
             raise RuntimeError(f"doStep failed at step {k}: {c.messages()[-2:]} {p.messages()[-2:]}")
         if k > warm and k % 50000 == 0:
             probe.sample()
-    out = probe.result(steps=steps, t=t + h, theta_hat=c.reals("theta_hat")[0],
+    out = probe.result(steps=steps, warm_steps=warm, t=t + h, theta_hat=c.reals("theta_hat")[0],
                        log_messages=len(c.log) + len(p.log), traced_steps=trace_end - warm)
     c.free()
     p.free()
