@@ -208,7 +208,7 @@ def _columns(out, arrays, block: int = 4096) -> None:
     n = arrays[0].size
     for a in range(0, n, block):
         b = min(a + block, n)
-        out[a:b] = np.stack([x[a:b] for x in arrays], axis=1)
+        np.stack([x[a:b] for x in arrays], axis=1, out=out[a:b])
 
 
 def _drop_rows_from(sim, recs, t_stop):

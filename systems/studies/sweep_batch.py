@@ -92,11 +92,12 @@ def chunks(jobs, size: int) -> list:
 
 def tasks(jobs, workers: int, batch: int = DEFAULT_BATCH) -> tuple:
     """(function, [list of jobs]) of a sweep's tasks: a batch each (run_batch), the jobs shared
-    among the workers; one point each for --batch 1 or a backend other than C."""
+    among the workers (two tasks or more a worker, while a task keeps >= 1 point: the last
+    tasks do not wait on one worker); one point each for --batch 1 or a backend other than C."""
     jobs = list(jobs)
     if batch <= 1 or any(job.backend != "c" for job in jobs):
         return one_point_tasks(jobs, workers)
-    size = max(1, min(batch, math.ceil(len(jobs) / max(workers, 1))))
+    size = max(1, min(batch, math.ceil(len(jobs) / (2 * max(workers, 1)))))   # >= 2 tasks a worker
     return partial(run_batch, lanes=batch), chunks(jobs, size)
 
 
