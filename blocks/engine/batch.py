@@ -16,9 +16,13 @@ their arrays); ``group`` sorts a list of them into such groups. Memory: ``lane_b
 """
 from __future__ import annotations
 
+import hashlib
 import math
 import os
+import platform
+import subprocess
 import warnings
+from functools import lru_cache
 
 import numpy as np
 
@@ -27,7 +31,8 @@ from .divergence import DivergenceError, DivergenceWarning
 from .layout import N_IREC, T_CARRY_ON, T_NOW, Recording, recording_arrays
 from .layout_key import layout_key
 
-#: flags of a batched kernel: it runs where it was built (never shipped in an FMU)
+#: flags of a batched kernel: it runs where it was built (never shipped in an FMU); the
+#: source carries the CPU's identity (native_target), so the cache key does too
 NATIVE = ["-O3", "-march=native", "-fno-trapping-math"]
 _kernels: dict = {}
 _sources: dict = {}          # (batch key, lanes, uniform) -> the generated source, this process
@@ -99,6 +104,25 @@ def _uniform(sims, lay) -> dict:
     return out
 
 
+@lru_cache(maxsize=None)
+def native_target() -> str:
+    """sha256 of what ``-march=native`` means here (the compiler's expansion of it: the CPU and
+    its features; else /proc/cpuinfo's flags): part of a batched kernel's cache key, so that a
+    cache shared between machines never loads a kernel built for another CPU."""
+    from .c_compiler import compiler
+
+    cc, _ident = compiler()
+    res = subprocess.run([*cc, *NATIVE, "-E", "-v", "-x", "c", "-"], input="", capture_output=True, text=True)
+    text = "\n".join(line for line in res.stderr.splitlines() if "march=" in line or "target-cpu" in line)
+    if not text:
+        try:
+            with open("/proc/cpuinfo") as fh:
+                text = "".join(line for line in fh if line.startswith(("flags", "model name")))
+        except OSError:
+            text = platform.processor() or platform.machine()
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
 def batch_kernel(sims, lanes: int):
     """The compiled batched kernel for these simulators (one batch key), cached by its source."""
     from .c_compiler import CKernel, build_library, source_key
@@ -108,7 +132,8 @@ def batch_kernel(sims, lanes: int):
     shape = (batch_key(sims[0]), lanes, tuple(sorted(uniform.items())))
     source = _sources.get(shape)
     if source is None:
-        source = _sources[shape] = generate_batch_c(lay, lanes, sims[0].F.size, uniform, sims[0].method)
+        source = _sources[shape] = (f"#define PTES_TARGET_{native_target()} 1\n"
+                                    + generate_batch_c(lay, lanes, sims[0].F.size, uniform, sims[0].method))
     key = source_key(source)
     if key not in _kernels:
         lib = build_library(source, NATIVE, "ptes_batch")

@@ -74,6 +74,9 @@ def test_shared_parameters_are_compiled_in_and_padding_lanes_are_dropped():
     assert len(out) == 5
     src = batch.batch_kernel(sims, 8).source
     assert "#define PTES_NL 8" in src and "? " in src          # a uniform entry's table lookup
+    # the cache key (the source) names this machine's CPU: -march=native is never shared
+    assert src.startswith(f"#define PTES_TARGET_{batch.native_target()} 1\n")
+    assert "-march=native" in batch.NATIVE
     for o, (res, err) in zip(points, out):
         ref = _sims([o])[0].simulate(1.0, record=RECORD, every=EVERY)
         _same(res, ref)
