@@ -19,17 +19,17 @@ def _rows(res):
 
 def test_batch_rows_are_the_rows_of_one_run_at_a_time(tmp_path):
     # a = 0.2 with omega = 500 diverges (test_sweep); a = 1.5 is invalid (0 < a < 1)
-    vary = ["a=0.2;0.5;1.5;0.8", "omega=500;1000", "theta0=-0.5;0.5"]
+    vary = ["a=0.2;0.5;1.5;0.8", "omega=500;1000", "theta0=-0.8:0.8:8"]      # 64 points
     one = sweep("scalar", vary, SET, t_end=3.0, backend="c", workers=1, batch=1)
-    many = sweep("scalar", vary, SET, t_end=3.0, backend="c", workers=1, batch=8,
+    many = sweep("scalar", vary, SET, t_end=3.0, backend="c", workers=1, batch=64,
                  out=tmp_path / "b.csv")
     assert _rows(many) == _rows(one)
     st = list(many["status"])
-    assert st.count("invalid") == 4 and "diverged" in st and "ok" in st
+    assert st.count("invalid") == 16 and "diverged" in st and "ok" in st
     k = st.index("diverged")
     assert many["message"][k].startswith("at t = ") and many["prescribed_time"][k] == 2.0
     assert math.isnan(many["theta_err"][k])
-    assert (tmp_path / "b.csv").read_text().count("\n") == 1 + 16
+    assert (tmp_path / "b.csv").read_text().count("\n") == 1 + 64
 
 
 def test_bad_batch_values_exit_2(capsys):
