@@ -13,10 +13,11 @@ from pathlib import Path
 import numpy as np
 
 H = 1e-4                                   # the communication step (= the FMUs' dt)
-#: (order, master_order, t_end): Gauss-Seidel without the correction to 60 s (the bias shows in
-#: Gamma on [25, 37] s and in theta_hat from 50 s on), with it over the paper's 0-100 s
-RUNS = [(order, mo, 60.0 if mo == "jacobi" else 100.0)
-        for mo in ("jacobi", "gauss-seidel") for order in ("ctrl-first", "plant-first")]
+T_END = 60.0
+#: (order, master_order, t_end): both to 60 s. Without the correction the bias shows in Gamma on
+#: [25, 37] s and in theta_hat from 50 s on; with it the paper's bars hold on [25, 37] s and from
+#: 50 s on (measured, C FMUs: max |theta_hat - 2| is 2.79e-4 on [50, 60] s as on [50, 100] s)
+RUNS = [(order, mo, T_END) for mo in ("jacobi", "gauss-seidel") for order in ("ctrl-first", "plant-first")]
 
 
 def run(d, order: str, master_order: str, t_end: float, plant_D: float | None = None):

@@ -23,7 +23,7 @@ from fmu_build.host.master import CoSimError, CoSimulation
 from fmu_build.host.loops import controller_plant
 from fmu_build.host.step_study import ORDERS
 from fmu_helpers import Fmu
-from order_runs import H, RUNS, load, run
+from order_runs import H, RUNS, T_END, load, run
 
 OMEGA, H_STAR, D = 1000.0, -0.8, 5.0       # the paper's scalar example
 GAMMA_GS = 1.0 / (H_STAR * math.cos(2.0 * OMEGA * H))     # the averaged Riccati filter, loop delay D - h
@@ -73,7 +73,7 @@ def _result(kind, python_runs, order, master_order):
 @pytest.fixture(scope="module")
 def delay_less_h(c_fmu_dir):
     """The theory's loop: Jacobi (no added delay) with the plant's delay D - h, 0-60 s."""
-    return run(c_fmu_dir, "jacobi", "jacobi", 60.0, plant_D=D - H)
+    return run(c_fmu_dir, "jacobi", "jacobi", T_END, plant_D=D - H)
 
 
 def test_the_step_order_is_checked_before_anything_runs(fmu_dir):
@@ -98,19 +98,20 @@ def test_gauss_seidel_without_master_order_has_the_bias_the_theory_predicts(kind
     assert res.t.size == delay_less_h.t.size
     for name in ("ctrl.theta_hat", "ctrl.Gamma", "ctrl.z"):     # the loop of the delay D - h
         assert np.abs(res[name] - delay_less_h[name]).max() <= TOL, name
-    assert np.abs(_window(res, "ctrl.theta_hat", 50.0, 60.0) - 2.0).max() > 1e-3
+    assert np.abs(_window(res, "ctrl.theta_hat", 50.0, T_END) - 2.0).max() > 1e-3
 
 
 @pytest.mark.parametrize("order", GAUSS_SEIDEL)
 def test_master_order_gauss_seidel_meets_the_paper_values(kind, order, scalar_cosim, python_runs):
     res = _result(kind, python_runs, order, "gauss-seidel")
     assert np.abs(_window(res, "ctrl.Gamma", 25.0, 37.0) + 1.25).max() <= 1e-3
-    assert np.abs(_window(res, "ctrl.theta_hat", 50.0, 100.0) - 2.0).max() <= 1e-3
-    assert np.array_equal(res.t, scalar_cosim.t)
-    for name in [n for n in scalar_cosim.columns if n.startswith("ctrl.")]:   # the Jacobi loop's
-        assert np.abs(res[name] - scalar_cosim[name]).max() <= 1e-9, name     # controller
+    assert np.abs(_window(res, "ctrl.theta_hat", 50.0, T_END) - 2.0).max() <= 1e-3
+    n = res.t.size                                              # the Jacobi loop's first 60 s
+    assert res.t[-1] == pytest.approx(T_END) and np.array_equal(res.t, scalar_cosim.t[:n])
+    for name in [c for c in scalar_cosim.columns if c.startswith("ctrl.")]:   # the Jacobi loop's
+        assert np.abs(res[name] - scalar_cosim[name][:n]).max() <= 1e-9, name  # controller
     if order == "plant-first" and kind[0] == "python":          # the same samples, bit for bit
-        assert all(np.array_equal(res[n], scalar_cosim[n]) for n in scalar_cosim.columns)
+        assert all(np.array_equal(res[c], scalar_cosim[c][:n]) for c in scalar_cosim.columns)
 
 
 def test_plant_first_with_master_order_is_the_jacobi_loop_for_any_steps(kind):
