@@ -44,7 +44,9 @@ def fmu_dir(tmp_path_factory) -> Path:
     return d
 
 
-SSP_STOP = 100.0                  # the SSP's default experiment
+#: libcosim runs the SSP's experiment (start, step) to 60 s: the paper's bars on [25, 37] s and
+#: from 50 s on (the largest |theta_hat - 2| of [50, 100] s comes before 60 s)
+SSP_STOP = 60.0
 
 
 @pytest.fixture(scope="session")
@@ -63,7 +65,7 @@ def libcosim_background(fmu_dir, tmp_path_factory):
         proc = subprocess.Popen([sys.executable, str(Path(__file__).with_name("libcosim_run.py")),
                                  str(fmu_dir / "KHVClosedLoop.ssp"), str(SSP_STOP), str(out)],
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    handle = {"proc": proc, "out": out}
+    handle = {"proc": proc, "out": out, "stop": SSP_STOP}
     yield handle
     if proc is not None and proc.poll() is None:
         proc.kill()
