@@ -32,6 +32,7 @@ from blocks.reciprocal import Reciprocal
 from blocks.step_signal import StepSignal
 from blocks.transport_delay import delay_commit, delay_read
 from blocks.vector_norm import VectorNorm
+from blocks.washout import Washout
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None,
                                 reason="no C compiler")
@@ -65,6 +66,7 @@ def _blocks():
         "UserMap": StaticMap.from_function(lambda th: math.exp(-th[0] * th[0]) + math.atan2(th[1], 2.0), 2),
         "StepSignal": StepSignal(0.5), "Sum1": Sum("-"), "Sum2": Sum("+-", (2,)), "Sum3": Sum("+-+"),
         "Sum4": Sum("++-+", 3), "Time": Time(), "VectorNorm2": VectorNorm(2), "VectorNorm3": VectorNorm(3),
+        "Washout1": Washout(1, 10.0), "Washout2": Washout(2, 3.5),
         "ZFilter": ZFilter(0.1), "ZFilter3": ZFilter([0.1, 0.2, -0.3]),
         "StartGate": StartGate(0.5), "StartGate0": StartGate(0.0),
         "SaturatingIntegrator": SaturatingIntegrator(0.2, -0.5, 0.5),
