@@ -267,14 +267,18 @@ def spec_of(model: Model, settings: dict | None = None, feedthrough: bool | None
         if cls is not None else None
     opts0 = FMUOptions(**opt_starts)
     d0 = diagram_of(model, p0)
-    variables, kinds, shapes = parameter_vars([(d, p0) for d in own] + [(d, opts0) for d in options], model.name)
+    added = [d for d in own if d.appended]          # after every earlier variable: value references stay
+    variables, kinds, shapes = parameter_vars([(d, p0) for d in own if not d.appended]
+                                              + [(d, opts0) for d in options], model.name)
     ins, outs = _ports(model, d0, p0, variables)
     input_ports = [(v.key, sum(1 for w in ins if w.key == v.key)) for v in ins if v.index == 0]
     output_ports = [(v.key, sum(1 for w in outs if w.key == v.key)) for v in outs if v.index == 0]
     variables += ins + outs
     late_vars, late_kinds, _ = parameter_vars([(d, late0) for d in late], model.name)
-    variables += late_vars
-    kinds.update(late_kinds)
+    added_vars, added_kinds, added_shapes = parameter_vars([(d, p0) for d in added], model.name)
+    variables += late_vars + added_vars
+    kinds.update(late_kinds, **added_kinds)
+    shapes.update(added_shapes)
     _check_names(model.name, variables)
 
     def build(vals: dict) -> Built:

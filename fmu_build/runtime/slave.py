@@ -385,6 +385,7 @@ class PTESSlave(SlaveState, Fmi2Slave):
 
     def do_step(self, current_time, step_size):
         try:
+            coarse = None
             if self._ready and 0.0 < step_size < math.inf and (
                     step_size > self._h_quiet or self._t_stop is not None):
                 why = step_refusal(current_time, step_size, self._dt, self._t_stop)
@@ -392,12 +393,9 @@ class PTESSlave(SlaveState, Fmi2Slave):
                     self.log(f"doStep(t = {current_time!r}, h = {step_size!r}) rejected: {why}", Fmi2Status.discard)
                     return False
                 if not self._warned and step_size > self._h_quiet:
-                    msg = coarse_warning(self._pset, current_time, step_size)
-                    self._warned = msg is not None
-                    if msg is None:
+                    coarse = coarse_warning(self._pset, current_time, step_size)
+                    if coarse is None:
                         self._h_quiet = step_size
-                    else:                      # pythonfmu's doStep cannot say fmi2Warning: OK, category warning
-                        self.log(msg, Fmi2Status.ok, "logStatusWarning")
             if self._ready:
                 sim, C = self._sim, self._C
                 if self._width == 1:
@@ -406,6 +404,9 @@ class PTESSlave(SlaveState, Fmi2Slave):
                     self._sample[:] = self._u
                 r = self._cosim(sim.F, sim.I, sim.REC, C, current_time, step_size)
                 if r == 0:
+                    if coarse is not None:     # told once, when the step went on; pythonfmu's doStep
+                        self._warned = True    # cannot say fmi2Warning: OK, category warning
+                        self.log(coarse, Fmi2Status.ok, "logStatusWarning")
                     self._dirty = self._ft
                     w = self._watch
                     for k in range(len(w)):

@@ -28,8 +28,10 @@ ROLES = ("controller", "plant", "fmu")
 
 def param(default=None, *, unit: str = "1", doc: str, bounds: str = "", kind: str = "real",
           fmu=(), choices: tuple = (), optional: bool = False, default_doc: str | None = None,
-          structural: bool = False):
-    """A dataclass field declaring one parameter (see the module docstring)."""
+          structural: bool = False, appended: bool = False):
+    """A dataclass field declaring one parameter (see the module docstring). appended: its FMU
+    variable comes after every variable of the FMUs built before it was added (ports and
+    ControllerOptions included), so that their value references stay."""
     if kind not in KINDS:
         raise ValueError(f"kind = {kind!r} must be one of {KINDS}")
     roles = (fmu,) if isinstance(fmu, str) else tuple(fmu)
@@ -38,7 +40,7 @@ def param(default=None, *, unit: str = "1", doc: str, bounds: str = "", kind: st
             raise ValueError(f"fmu role {r!r} must be one of {ROLES}")
     meta = {"unit": unit, "doc": doc, "bounds": bounds, "kind": kind, "fmu": roles,
             "choices": tuple(choices), "optional": optional, "default_doc": default_doc,
-            "structural": bool(structural)}
+            "structural": bool(structural), "appended": bool(appended)}
     if isinstance(default, (list, dict, set)):
         return field(default_factory=lambda: type(default)(default), metadata={"ptes": meta})
     return field(default=default, metadata={"ptes": meta})
@@ -58,6 +60,7 @@ class Declared:
     optional: bool
     default_doc: str | None
     structural: bool = False
+    appended: bool = False
 
     def default_text(self) -> str:
         """The default as the docs and ``ptes scenarios`` show it."""

@@ -71,14 +71,15 @@ def tau_lag(fmu=()):
 
 
 def washout(fmu=()):
-    return param(0, fmu=fmu, bounds="0, 1 or 2", structural=True,
+    return param(0, fmu=fmu, bounds="0, 1 or 2", structural=True, appended=True,
                  doc="order of the washout (high-pass (s/(s + omega_h))^order) on y before demodulation: "
                      "0 (none, the paper's loop), 1 or 2; needed when M and N are corrected for a plant "
                      "whose gain at 2 omega is small (docs/theory.md section 12)")
 
 
 def omega_h(fmu=()):
-    return param(None, unit="rad/s", fmu=fmu, optional=True, default_doc="omega/3 (lowest dither frequency)",
+    return param(None, unit="rad/s", fmu=fmu, optional=True, appended=True,
+                 default_doc="omega/3 (lowest dither frequency)",
                  bounds="> 0 and <= omega/2 (lowest dither frequency)",
                  doc="corner frequency of the washout (not used when washout = 0)")
 
@@ -89,13 +90,13 @@ _AT = {1: "omega (multivariable: omega_i, one per channel)", 2: "2 omega (multiv
 
 
 def plant_gain(at, kind="real", fmu=()):
-    return param(1.0, kind=kind, fmu=fmu, bounds="> 0, finite",
+    return param(1.0, kind=kind, fmu=fmu, bounds="> 0, finite", appended=True,
                  doc=f"gain |G| of the plant's linear part at {_AT[at]}: M and N are divided by it "
                      "(1: the paper's static map; systems.params.plant_gains computes it)")
 
 
 def plant_phase(at, kind="real", fmu=()):
-    return param(0.0, kind=kind, unit="rad", fmu=fmu, bounds="finite",
+    return param(0.0, kind=kind, unit="rad", fmu=fmu, bounds="finite", appended=True,
                  doc=f"phase arg G of the plant's linear part at {_AT[at]}: M and N are shifted by it "
                      "(0: the paper's static map)")
 

@@ -76,8 +76,11 @@ def test_scalar_controller_description(fmu_dir):
     assert [n for n, x in v.items() if x.causality == "output"] == ["theta", "theta_hat", "z", "Gamma", "H_hat"]
     params = {n for n, x in v.items() if x.causality == "parameter"}
     assert params == {"T_star", "D", "a", "omega", "zeta0_1", "zeta0_2", "xi0_1", "xi0_2", "theta0", "z0",
-                      "Gamma0", "start_delay", "theta_min", "theta_max", "dt", "input_mode", "master_order"}
-    for n in params - {"input_mode", "master_order"}:
+                      "Gamma0", "start_delay", "theta_min", "theta_max", "dt", "input_mode", "master_order",
+                      "washout", "omega_h", "G1_gain", "G1_phase", "G2_gain", "G2_phase"}
+    # the variables added after the first release come last: earlier value references stay
+    assert list(v)[-7:] == ["master_order", "washout", "omega_h", "G1_gain", "G1_phase", "G2_gain", "G2_phase"]
+    for n in params - {"input_mode", "master_order", "omega_h"}:
         assert v[n].description and v[n].unit and v[n].start is not None, n
     assert v["omega"].unit == "rad/s" and v["T_star"].unit == "s" and v["dt"].unit == "s"
     assert float(v["T_star"].start) == 40.0 and float(v["theta0"].start) == -5.0

@@ -35,7 +35,7 @@ def test_an_fmu_that_stops_at_a_divergence_stops_the_master(fmus):
     res = err.result                                  # the rows up to the failed step's start
     assert res.t[-1] == pytest.approx(23.76) and res.t.size == 2377
     assert all(np.all(np.isfinite(v)) for v in res.columns.values())
-    logged = [m for inst, st, _, m in sim.log.messages if inst == "ctrl" and st >= 3]
+    logged = [m for inst, st, _, m in sim.log.messages if inst == "ctrl" and st == 2]   # logged as the Discard it returns
     assert logged == ["doStep(t = 23.76, h = 0.00999999999999801) stopped: diverged at t = 23.7601 s: "
                       "block z_filter, state z = -inf; the step stopped there (the outputs are those "
                       "of that time)"]

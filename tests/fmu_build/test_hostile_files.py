@@ -18,6 +18,8 @@ import pytest
 from fmu_build.host.archive import ArchiveError, check_archive, extract, inside
 from fmu_build.host.master import CoSimError, CoSimulation
 from fmu_build.host.ssp import read_ssp, write_ssp
+
+LOOP = [("ctrl.theta", "plant.theta"), ("plant.y", "ctrl.y")]     # the scalar loop's connections
 from ptes import cli
 
 
@@ -96,7 +98,8 @@ def test_hostile_fmu_is_refused_everywhere(kind, c_fmu_dir, tmp_path, targets, c
     with pytest.raises(ArchiveError, match="refused"):
         extract(ctrl, tmp_path / "unpacked")
     assert not (tmp_path / "unpacked").exists() or not any((tmp_path / "unpacked").iterdir())
-    ssp = write_ssp(tmp_path / "evil.ssp", ctrl, plant)                 # a hostile FMU inside
+    ssp = write_ssp(tmp_path / "evil.ssp", {"ctrl": ctrl, "plant": plant},   # a hostile FMU inside
+                    LOOP)
     rc, err = _status(["cosim", "--ssp", ssp, "--t-end", "0.01", "--quiet"], capsys)
     assert rc == 2 and "refused" in err and "Traceback" not in err, err
     assert not target.exists()
@@ -105,8 +108,8 @@ def test_hostile_fmu_is_refused_everywhere(kind, c_fmu_dir, tmp_path, targets, c
 @pytest.mark.parametrize("kind", ["absolute", "climb"])
 def test_hostile_ssp_is_refused(kind, c_fmu_dir, tmp_path, targets, capsys):
     name, target = targets[kind]
-    good = write_ssp(tmp_path / "good.ssp", c_fmu_dir / "PTESController.fmu",
-                     c_fmu_dir / "DelayedQuadraticMap.fmu")
+    good = write_ssp(tmp_path / "good.ssp", {"ctrl": c_fmu_dir / "PTESController.fmu",
+                                             "plant": c_fmu_dir / "DelayedQuadraticMap.fmu"}, LOOP)
     ssp = _with_entry(good, tmp_path / "evil.ssp", name)
     rc, err = _status(["cosim", "--ssp", ssp, "--t-end", "0.01", "--quiet"], capsys)
     assert rc == 2 and f"--ssp {ssp}: refused: the entry {name!r}" in err, err
@@ -114,8 +117,8 @@ def test_hostile_ssp_is_refused(kind, c_fmu_dir, tmp_path, targets, capsys):
 
 
 def test_ssp_component_outside_the_archive_is_refused(c_fmu_dir, tmp_path, capsys):
-    good = write_ssp(tmp_path / "good.ssp", c_fmu_dir / "PTESController.fmu",
-                     c_fmu_dir / "DelayedQuadraticMap.fmu")
+    good = write_ssp(tmp_path / "good.ssp", {"ctrl": c_fmu_dir / "PTESController.fmu",
+                                             "plant": c_fmu_dir / "DelayedQuadraticMap.fmu"}, LOOP)
     shutil.copy(c_fmu_dir / "PTESController.fmu", tmp_path / "outside.fmu")
     for source in ("../outside.fmu", str(tmp_path / "outside.fmu"), "resources/none.fmu"):
         bad = tmp_path / "bad.ssp"

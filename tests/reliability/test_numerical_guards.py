@@ -185,7 +185,7 @@ def test_poor_start_in_closed_loop_is_reported():
 
 def test_fmu_logs_gamma_clamp(fmu_libs):
     """The poor start through the FMUs: the controller must log a warning naming the bound."""
-    from fmi_harness import OK, WARNING
+    from fmi_harness import OK
 
     ctrl, plant = fmu_libs["PTESController"], fmu_libs["DelayedQuadraticMap"]
     c, p = ctrl.instantiate("clamp_c"), plant.instantiate("clamp_p")
@@ -197,7 +197,10 @@ def test_fmu_logs_gamma_clamp(fmu_libs):
             assert c.set_real([ctrl.vr["y"]], p.reals("y")) == OK
             assert c.do_step(t, h) == OK and p.do_step(t, h) == OK
             t += h
-        warned = [m for st, _, m in c.log if st == WARNING and "gamma_max" in m]
+        # logged in the warning category with the status the call returned (pythonfmu's doStep
+        # has no Warning: OK)
+        warned = [(st, m) for st, cat, m in c.log if cat == "logStatusWarning" and "gamma_max" in m]
+        assert all(st == OK for st, _ in warned), warned
         assert warned, "no warning about the Gamma clamp was logged"
     finally:
         c.free()
