@@ -44,13 +44,16 @@ def peak_mib() -> float:
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", type=int, default=8)
-    ap.add_argument("--t-end", type=float, default=100.0)
+    ap.add_argument("--t-end", type=float, default=None, help="horizon (default 100 s; 10 s with --batches)")
     ap.add_argument("--backend", default="numba", choices=("numba", "c"))
     ap.add_argument("--batches", default=None, metavar="B1,B2,...",
                     help="batch sizes to time against --batch 1 (the batched kernel's table)")
+    ap.add_argument("--cases", default=None, metavar="scalar,multivar",
+                    help="with --batches: the examples to time (default both)")
     args = ap.parse_args(argv)
     if args.batches:
         return batch_table(args)
+    args.t_end = 100.0 if args.t_end is None else args.t_end
     os.environ["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))
 
     from blocks import Simulator
@@ -118,10 +121,10 @@ def batch_table(args) -> None:
     from systems.studies.sweep_run import RECORD
 
     sizes = [int(b) for b in args.batches.split(",")]
-    t_end = args.t_end if args.t_end != 100.0 else 10.0
+    t_end = 10.0 if args.t_end is None else args.t_end
     print(f"batched kernels: runs/s per core, t_end = {t_end:g} s (dt = 1e-4), {os.cpu_count()} cores, "
           f"load {os.getloadavg()[0]:.2f}")
-    for scenario, label, vary in CASES:
+    for scenario, label, vary in [c for c in CASES if not args.cases or c[0] in args.cases.split(",")]:
         def rate(batch, n):
             kw = dict(samples=n, seed=0, t_end=t_end, backend="c", workers=1, batch=batch)
             sweep(scenario, vary, **dict(kw, t_end=1e-3))       # the same points: kernels built
@@ -132,7 +135,8 @@ def batch_table(args) -> None:
         base = rate(1, args.runs)
         cells = []
         for b in sizes:
-            r = base if b == 1 else rate(b, max(b, args.runs))
+            # 2 b points: sweep(workers=1) makes two tasks or more, so each is a batch of b lanes
+            r = base if b == 1 else rate(b, max(2 * b, args.runs))
             cells.append(f"{b}: {r:6.2f} ({r / base:4.1f}x)")
         print(f"  {scenario:8s} {label:14s} --batch 1 {base:6.2f} runs/s | " + " | ".join(cells))
     from blocks import Simulator

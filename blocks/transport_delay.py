@@ -33,18 +33,15 @@ def delay_capacity(tau: float, dt: float) -> int:
 
 def delay_read(DB, off, cap, width, newest, q, t0, dt, y):
     """Hermite interpolation of the committed samples at time q (into y)."""
+    # branch-free (conditional expressions, % of Python: >= 0 for cap > 0), so that a batched
+    # kernel computes these once for all lanes (c_batch)
     s = (q - t0) / dt
-    j = math.floor(s)
-    th = s - j
-    if j >= newest:
-        j = newest - 1
-        th = 1.0
+    jf = math.floor(s)
+    late = jf >= newest
+    th = 1.0 if late else s - jf
+    j = jf + late * (newest - 1 - jf)
     a = j % cap
-    if a < 0:
-        a += cap
     b = (j + 1) % cap
-    if b < 0:
-        b += cap
     om = 1.0 - th
     h00 = (1.0 + 2.0 * th) * om * om
     h10 = th * om * om * dt
@@ -58,18 +55,10 @@ def delay_read(DB, off, cap, width, newest, q, t0, dt, y):
 
 def delay_commit(DB, off, cap, width, k, dt, u):
     """Store sample k (value u and its backward-difference derivative)."""
-    a = k % cap
-    if a < 0:
-        a += cap
+    a = k % cap                      # % of Python: >= 0 for cap > 0
     a1 = (k - 1) % cap
-    if a1 < 0:
-        a1 += cap
     a2 = (k - 2) % cap
-    if a2 < 0:
-        a2 += cap
     a3 = (k - 3) % cap
-    if a3 < 0:
-        a3 += cap
     dv = off + cap * width
     for i in range(width):
         v = u[i]

@@ -28,7 +28,7 @@ import numpy as np
 
 from .c_batch import N_LANE_STATUS, generate_batch_c
 from .divergence import DivergenceError, DivergenceWarning
-from .layout import N_IREC, T_CARRY_ON, T_NOW, Recording, recording_arrays
+from .layout import N_IHEAD, N_IREC, T_CARRY_ON, T_NOW, Recording, recording_arrays
 from .layout_key import layout_key
 
 #: flags of a batched kernel: it runs where it was built (never shipped in an FMU); the
@@ -133,7 +133,8 @@ def batch_kernel(sims, lanes: int):
     source = _sources.get(shape)
     if source is None:
         source = _sources[shape] = (f"#define PTES_TARGET_{native_target()} 1\n"
-                                    + generate_batch_c(lay, lanes, sims[0].F.size, uniform, sims[0].method))
+                                    + generate_batch_c(lay, lanes, sims[0].F.size, uniform, sims[0].method,
+                                                     sims[0].I[N_IHEAD:lay.orec]))
     key = source_key(source)
     if key not in _kernels:
         lib = build_library(source, NATIVE, "ptes_batch")
@@ -157,14 +158,16 @@ class _BatchLib:
 
 
 def simulate_batch(sims, t_end: float, record=None, every: int = 1, lanes: int | None = None,
-                   on_nonfinite: str = "raise", keep_state: bool = False) -> list:
+                   on_nonfinite: str = "raise", keep_state: bool = False, buffers: dict | None = None) -> list:
     """Run every simulator to t_end in one batched kernel; [(Result, DivergenceError or None)].
 
     lanes: the kernel's lane count (default len(sims); more pads with copies of the first);
     on_nonfinite: 'raise' or 'warn' (a stopped lane's error is returned, never raised: the
     other lanes' results are kept; 'warn' also warns it); 'ignore' is not offered in a batch.
     keep_state: copy each lane's delay buffers back into its simulator too (by default only
-    the part of F before them: states, signals, parameters, time; a sweep needs no more)."""
+    the part of F before them: states, signals, parameters, time; a sweep needs no more).
+    buffers: a dict that keeps the batch's arrays for the next batch of the same shape (a
+    sweep's batches reuse them instead of allocating and zeroing their pages again)."""
     sims = list(sims)
     if not sims:
         return []
@@ -196,22 +199,23 @@ def simulate_batch(sims, t_end: float, record=None, every: int = 1, lanes: int |
         plans.append((recs, rows, explicit, I, REC))
     pad = lanes - len(sims)
     nF = sims[0].F.size
-    F = np.empty((nF + N_LANE_STATUS, lanes))
+    buffers = {} if buffers is None else buffers
+    F = _buffer(buffers, "F", (nF + N_LANE_STATUS, lanes), np.float64)
     _columns(F, [s.F for s in sims] + [sims[0].F] * pad)
     F[nF] = np.nan
     F[nF + 1:] = 0.0
     F[sims[0].layout.otf + T_CARRY_ON] = 0.0     # every lane stops at a non-finite state
-    I = np.empty((plans[0][3].size, lanes), dtype=np.int64)
+    I = _buffer(buffers, "I", (plans[0][3].size, lanes), np.int64)
     _columns(I, [p[3] for p in plans] + [plans[0][3]] * pad)
-    REC = np.empty((plans[0][4].size, lanes))
-    _columns(REC, [p[4] for p in plans] + [plans[0][4]] * pad)
+    REC = _buffer(buffers, "REC", (plans[0][4].size, lanes), np.float64)
+    REC[:] = 0.0                                 # recording_arrays' REC: zeros
     kern.run(F, I, REC, t_end)
     out = []
     head = s.layout.odb if not keep_state else nF
     for k, s in enumerate(sims):
         recs, rows, explicit = plans[k][:3]
         s.F[:head] = F[:head, k]
-        s.I, s.REC = np.ascontiguousarray(I[:, k]), np.ascontiguousarray(REC[:, k])
+        s.I, s.REC = I[:, k].copy(), REC[:, k].copy()       # copies: the buffers are reused
         t_stop = F[nF, k]
         if t_stop == t_stop:                 # stopped: its rows before t_stop, as its own run
             _drop_rows_from(s, recs, t_stop)
@@ -228,12 +232,31 @@ def simulate_batch(sims, t_end: float, record=None, every: int = 1, lanes: int |
     return out
 
 
-def _columns(out, arrays, block: int = 4096) -> None:
-    """out[:n, k] = arrays[k] for every k, a block of rows at a time (cache-friendly)."""
+def _buffer(buffers: dict, name: str, shape: tuple, dtype) -> np.ndarray:
+    """buffers[name] if it has this shape and type (a previous batch's), else a new one there."""
+    got = buffers.get(name)
+    if got is None or got.shape != shape or got.dtype != dtype:
+        got = buffers[name] = np.empty(shape, dtype=dtype)
+    return got
+
+
+def _columns(out, arrays, block: int = 1024) -> None:
+    """out[:n, k] = arrays[k] for every k, a block of rows at a time (cache-friendly); a block
+    whose rows are the same bits in every array (most of a delay's history) is broadcast."""
     n = arrays[0].size
-    for a in range(0, n, block):
+    first = arrays[0]
+    starts = np.arange(0, n, block)
+    differs = np.zeros(starts.size, dtype=bool)
+    ref = first.view(np.int64)
+    for x in arrays[1:]:
+        if x is not first:
+            differs |= np.logical_or.reduceat(x.view(np.int64) != ref, starts)
+    for a, diff in zip(starts.tolist(), differs.tolist()):
         b = min(a + block, n)
-        np.stack([x[a:b] for x in arrays], axis=1, out=out[a:b])
+        if diff:
+            np.stack([x[a:b] for x in arrays], axis=1, out=out[a:b])
+        else:
+            out[a:b] = first[a:b, None]
 
 
 def _drop_rows_from(sim, recs, t_stop):

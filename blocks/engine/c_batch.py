@@ -32,7 +32,7 @@ from . import step_loop
 from .c_codegen import _head, helper_types
 from .c_translate import CTYPE, D, I64, OPAQUE, Arr, Extern, Unit
 from .c_types import c_double
-from .layout import N_TF, Layout
+from .layout import N_IHEAD, N_TF, Layout
 from .runtime import record_row
 from .stages import Code, Slope, View, stage_functions
 
@@ -54,13 +54,16 @@ _ELEMENT = re.compile(r"\b([FI])\[([^\[\]]+)\]")
 _BARE = re.compile(r"\bF\b(?!\s*\[)")
 
 
-def _lane_text(text: str, shared: dict) -> str:
+def _lane_text(text: str, shared: dict, rings: dict) -> str:
     """A Code text of the single kernel (F[k], I[k], F) on one lane's column FL. What is the
-    same in every lane is read as such: I (the delay rings, the commits: lane 0's), the time
-    slots (lane 0's) and a uniform parameter F[k] (its value, from ``shared``)."""
+    same in every lane is read as such: I (the commits: lane 0's; the delay rings' offsets
+    and capacities: their values, from ``rings``), the time slots (lane 0's) and a uniform
+    parameter F[k] (its value, from ``shared``)."""
     def element(m):
         arr, idx = m.group(1), m.group(2).strip()
         if arr == "I":
+            if idx.isdigit() and int(idx) in rings:
+                return f"INT64_C({rings[int(idx)]})"
             return f"I[({idx}) * PTES_NL]"
         if idx.isdigit() and int(idx) in shared:
             value = shared[int(idx)]
@@ -82,14 +85,14 @@ def _lane_type(t):
     return Arr(t.elem, t.n, None, True) if isinstance(t, Arr) else t
 
 
-def _render(unit: Unit, fn, uniform: dict, shared: dict) -> list:
+def _render(unit: Unit, fn, uniform: dict, shared: dict, rings: dict) -> list:
     """One stage function of the batch: each call in a loop over the lanes. The locals and
     arguments that are the same in every lane are computed before the loop."""
     names = [n for n, _ in fn.params]
     body = ["    int64_t lane;", "    " + " ".join(f"(void){n};" for n in names)]
     head = ["double *FL = F + lane;", "(void)FL;"]
     for n, t, expr in fn.locals:
-        text = _lane_text(expr, shared)
+        text = _lane_text(expr, shared, rings)
         if "FL" in text:
             head += [f"{CTYPE[t]} {n} = {text};", f"(void){n};"]
         else:
@@ -98,7 +101,7 @@ def _render(unit: Unit, fn, uniform: dict, shared: dict) -> list:
         codes, types, before = [], [], []
         for a in call.args:
             if isinstance(a, Code):
-                text = _lane_text(a.text, shared)
+                text = _lane_text(a.text, shared, rings)
                 if "FL" not in text and not text.isidentifier():
                     before.append(f"const {CTYPE[a.ctype]} ptes_a{len(before)} = {text};")
                     text = f"ptes_a{len(before) - 1}"
@@ -143,9 +146,12 @@ def _wrapper(cname: str, inner: str, ret, types: list, stop: bool = False) -> li
 
 
 def generate_batch_c(lay: Layout, lanes: int, olane: int, uniform: dict | None = None,
-                     method: str = "rk4") -> str:
+                     method: str = "rk4", rings=None) -> str:
     """The C source of the batched kernel of ``lanes`` lanes of this layout, whose single-run F
-    has ``olane`` entries (the lane's status follows them); ``uniform`` as the module says."""
+    has ``olane`` entries (the lane's status follows them); ``uniform`` as the module says;
+    ``rings``: I[N_IHEAD:orec] of the lanes (the delay rings' offsets and capacities, part of
+    the batch key), compiled in as constants so that the ring arithmetic of a delay's read and
+    commit is the same in every lane (none: read from I)."""
     if int(lanes) != lanes or lanes < 1:
         raise ValueError(f"lanes = {lanes!r} must be an integer >= 1")
     consts = dict(step_loop.bindings(lay, method), OLANE=int(olane))
@@ -153,7 +159,8 @@ def generate_batch_c(lay: Layout, lanes: int, olane: int, uniform: dict | None =
     fns = stage_functions(lay)
     uniform = uniform or {}
     shared = _shared_entries(lay, uniform)
-    stages = [line for fn in fns for line in _render(unit, fn, uniform, shared)]
+    rings = {N_IHEAD + k: int(v) for k, v in enumerate(rings if rings is not None else ())}
+    stages = [line for fn in fns for line in _render(unit, fn, uniform, shared, rings)]
     types = helper_types(FL, IL)
     wrappers, env = [], dict(consts, _evaluate_outputs=Extern("ptes_batch_outputs", I64),
                              **{fn.name: Extern(f"ptes{fn.name}", I64) for fn in fns})

@@ -82,7 +82,7 @@ PRELUDE = r"""#include <math.h>
 #pragma clang diagnostic ignored "-Wunused-function"
 #endif
 /* Python semantics for the operators whose C versions differ */
-static inline int64_t ptes_imod(int64_t a, int64_t b) { int64_t r = a % b; return (r != 0 && ((r < 0) != (b < 0))) ? r + b : r; }
+static inline int64_t ptes_imod(int64_t a, int64_t b) { int64_t r = a % b; return r + b * (int64_t)((r != 0) & ((r < 0) != (b < 0))); }   /* branch-free: a batch's lane loops vectorize */
 static inline int64_t ptes_ifloordiv(int64_t a, int64_t b) { int64_t q = a / b; return (a % b != 0 && ((a < 0) != (b < 0))) ? q - 1 : q; }
 static inline double ptes_fmod(double a, double b) { double m = fmod(a, b); if (m != 0.0) { if ((b < 0) != (m < 0)) m += b; } else { m = copysign(0.0, b); } return m; }
 static inline double ptes_ffloordiv(double a, double b) {

@@ -113,6 +113,7 @@ def run_batch(jobs, lanes: int = DEFAULT_BATCH) -> list:
             rows.append(got)
         else:
             ready.append((job, *got))
+    buffers: dict = {}                # the batches' arrays, reused from one batch to the next
     for members in group([r[1] for r in ready]):
         todo = [ready[k] for k in members]
         while todo:
@@ -126,7 +127,7 @@ def run_batch(jobs, lanes: int = DEFAULT_BATCH) -> list:
                     out = [_single(part[0][1], job0.t_end, every)]
                 else:
                     out = simulate_batch([r[1] for r in part], job0.t_end, RECORD, every, lanes=n,
-                                         on_nonfinite="raise")
+                                         on_nonfinite="raise", buffers=buffers)
             wall = (time.perf_counter() - wall) / len(part)
             for (job, sim, p, _e), (res, err) in zip(part, out):
                 rows.append(_row(job, sim, p, res, err, wall))
