@@ -14,7 +14,7 @@ built before any timing):
 With --batches 1,4,16,64,256: runs/s per core (sweep(workers=1), one process) of the
 batched C kernel at each batch size against --batch 1 in the same run, for the scalar
 example (theta0 and a varied, omega shared; then omega varied per lane too) and the
-multivariable one (a and T_star; then omega per lane), over --t-end (default 10 s here).
+multivariable one (a and y_star; then omega per lane), over --t-end (default 10 s here).
 
 Prints runs/s; busy: the time the workers spent in runs over workers x wall time (1: the
 sweep machinery costs nothing between runs; below 1 on a loaded machine the workers
@@ -108,10 +108,12 @@ def main(argv=None):
               "(target <= 10 %)")
 
 
+# T_star sets the delays' lengths, hence the rings' sizes: points of different T_star never
+# share a batch, so the multivariable cases vary y_star (the map's value at its optimum)
 CASES = (("scalar", "omega shared", ["theta0=-6:-4", "a=0.3:0.7"]),
          ("scalar", "omega per lane", ["theta0=-6:-4", "a=0.3:0.7", "omega=900:1100"]),
-         ("multivar", "omega shared", ["a=0.3:0.7", "T_star=25:35"]),
-         ("multivar", "omega per lane", ["a=0.3:0.7", "T_star=25:35", "omega=8:12"]))
+         ("multivar", "omega shared", ["a=0.3:0.7", "y_star=0.5:1.5"]),
+         ("multivar", "omega per lane", ["a=0.3:0.7", "y_star=0.5:1.5", "omega=8:12"]))
 
 
 def batch_table(args) -> None:
