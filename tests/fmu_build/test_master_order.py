@@ -23,6 +23,20 @@ from fmu_build.host.master import CoSimError, CoSimulation
 from fmu_build.host.loops import controller_plant
 from fmu_build.host.step_study import ORDERS
 from fmu_helpers import Fmu
+from systems.params.declare import declared
+from systems.params.scalar import ScalarKHV
+
+#: the controller's variables added after master_order (declared appended=True)
+APPENDED = [d.name for d in declared(ScalarKHV, "controller") if d.appended]
+
+
+def _after_master_order(md) -> list:
+    """master_order is a parameter after every variable of the release that added it: only the
+    variables declared appended since then follow it, in value reference order."""
+    by_vr = sorted(md.modelVariables, key=lambda v: v.valueReference)
+    k = [v.name for v in by_vr].index("master_order")
+    assert by_vr[k].causality == "parameter"
+    return [v.name for v in by_vr[k + 1:]]
 from order_runs import H, RUNS, T_END, load, run
 
 OMEGA, H_STAR, D = 1000.0, -0.8, 5.0       # the paper's scalar example
@@ -175,12 +189,12 @@ def test_the_held_sample_is_part_of_the_fmu_state(kind):
     b.close()
 
 
-def test_master_order_is_the_last_variable_and_is_checked(kind):
+def test_master_order_follows_every_earlier_variable_and_is_checked(kind):
     kind_dir = kind[1]
     md = read_model_description(str(kind_dir / "PTESController.fmu"))
-    last = max(md.modelVariables, key=lambda v: v.valueReference)
-    assert last.name == "master_order" and last.causality == "parameter" and last.start == "jacobi"
-    assert [v.name for v in md.modelVariables][-1] == "master_order"
+    assert APPENDED and _after_master_order(md) == APPENDED
+    assert [v.name for v in md.modelVariables][-len(APPENDED) - 1:] == ["master_order", *APPENDED]
+    assert next(v for v in md.modelVariables if v.name == "master_order").start == "jacobi"
     assert "master_order" not in {v.name for v in
                                   read_model_description(str(kind_dir / "DelayedQuadraticMap.fmu")).modelVariables}
     f = Fmu(kind_dir / "PTESController.fmu").init(master_order="gauss-seidel")
@@ -252,11 +266,10 @@ def test_libcosim_steps_jacobi(c_fmu_dir):
 
 
 def test_fmi3_c_fmus_lag_as_the_fmi2_ones(c_fmu_dir, c_fmu3_dir):
-    """FMI 3.0 C FMUs: master_order is the controller's last variable, checked by the shared
+    """FMI 3.0 C FMUs: master_order comes after every earlier variable, checked by the shared
     state machine, and each Gauss-Seidel loop gives the FMI 2.0 records (short loop, T = 0.15 s)."""
     md = read_model_description(str(c_fmu3_dir / "PTESController.fmu"))
-    last = max(md.modelVariables, key=lambda v: v.valueReference)
-    assert md.fmiVersion == "3.0" and last.name == "master_order" and last.causality == "parameter"
+    assert md.fmiVersion == "3.0" and _after_master_order(md) == APPENDED
     params = {"ctrl.D": 0.1, "ctrl.T_star": 1.0, "plant.D": 0.1}
 
     def run(d, order, master_order):
