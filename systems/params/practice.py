@@ -120,13 +120,7 @@ def coerce_gains(p, n: int) -> None:
     """The multivariable gains shaped to n: G1_* as n numbers (one: all), G2_*, Gd_* as n x n
     (one number: every entry; n*n numbers: row-major)."""
     for name in ("G1_gain", "G1_phase"):
-        arr = np.asarray(getattr(p, name), dtype=float).ravel()
-        if arr.size == 1:
-            arr = np.full(n, float(arr[0]))
-        if arr.size != n:
-            raise ValueError(f"{name} = {arr.tolist()} has {arr.size} entries, expected {n} (one per channel, "
-                             "or one number for all)")
-        setattr(p, name, arr)
+        setattr(p, name, per_channel(name, getattr(p, name), n))
     for name in ("G2_gain", "G2_phase", "Gd_gain", "Gd_phase"):
         arr = np.asarray(getattr(p, name), dtype=float)
         if arr.size == 1:
@@ -144,14 +138,18 @@ def coerce_bounds(p, n=None) -> None:
         p.theta_min, p.theta_max = number("theta_min", p.theta_min), number("theta_max", p.theta_max)
         return
     for name in ("theta_min", "theta_max"):
-        v = getattr(p, name)
-        arr = np.asarray(v, dtype=float).ravel()
-        if arr.size == 1:
-            arr = np.full(n, float(arr[0]))
-        if arr.size != n:
-            raise ValueError(f"{name} = {np.asarray(v).tolist()} has {arr.size} entries, expected {n} "
-                             "(one per channel, or one number for all)")
-        setattr(p, name, arr)
+        setattr(p, name, per_channel(name, getattr(p, name), n))
+
+
+def per_channel(name: str, value, n: int) -> np.ndarray:
+    """``value`` as n floats, one per channel (one number: the same for all)."""
+    arr = np.asarray(value, dtype=float).ravel()
+    if arr.size == 1:
+        arr = np.full(n, float(arr[0]))
+    if arr.size != n:
+        raise ValueError(f"{name} = {np.asarray(value).tolist()} has {arr.size} entries, expected {n} "
+                         "(one per channel, or one number for all)")
+    return arr
 
 
 def has_bounds(p) -> bool:
