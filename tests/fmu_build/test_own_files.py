@@ -2,33 +2,16 @@
 values of the FMU commands, and the prescribed-time check of ptes cosim for FMI 2.0 and 3.0 alike."""
 from __future__ import annotations
 
+import shutil
 import textwrap
 import zipfile
+from pathlib import Path
 
 import pytest
 
 from ptes import cli
 
-HELPER = '''
-from blocks.base import Block
-
-
-def hump_output(t, x, p, theta, y):
-    e = theta[0] - p[1]
-    y[0] = p[0] - p[2] * e * e
-
-
-class Hump(Block):
-    output_fn = staticmethod(hump_output)
-
-    def __init__(self, top=5.0, opt=2.0, k=0.4):
-        super().__init__()
-        for name, value in (("top", top), ("opt", opt), ("k", k)):
-            self.add_param(name, value)
-        self.add_input("theta", ())
-        self.add_output("y", ())
-        self.direct("theta", "y")
-'''
+HUMP_MAP = Path(__file__).parents[1] / "own_files" / "hump_map.py"    # the module next to the diagram
 
 PLANT = '''
 from blocks import Diagram, TransportDelay
@@ -48,7 +31,7 @@ def plant():
 
 @pytest.fixture
 def own(tmp_path):
-    (tmp_path / "hump_map.py").write_text(textwrap.dedent(HELPER))
+    shutil.copy(HUMP_MAP, tmp_path / "hump_map.py")
     (tmp_path / "myplant.py").write_text(textwrap.dedent(PLANT))
     return tmp_path
 

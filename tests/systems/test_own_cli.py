@@ -2,7 +2,9 @@
 settle check behind "prescribed times met / missed" (systems.studies.settling)."""
 from __future__ import annotations
 
+import shutil
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,26 +16,7 @@ from systems.studies.settling import MISSED_EXIT, settle_check
 
 SHORT = ["--set", "D=1", "--set", "T_star=10"]          # theta_hat's prescribed time: 12 s
 
-HELPER = '''
-from blocks.base import Block
-
-
-def hump_output(t, x, p, theta, y):
-    e = theta[0] - p[1]
-    y[0] = p[0] - p[2] * e * e
-
-
-class Hump(Block):
-    output_fn = staticmethod(hump_output)
-
-    def __init__(self, top=5.0, opt=2.0, k=0.4):
-        super().__init__()
-        for name, value in (("top", top), ("opt", opt), ("k", k)):
-            self.add_param(name, value)
-        self.add_input("theta", ())
-        self.add_output("y", ())
-        self.direct("theta", "y")
-'''
+HUMP_MAP = Path(__file__).parents[1] / "own_files" / "hump_map.py"    # the module next to the diagram
 
 PLANT = '''
 from dataclasses import dataclass
@@ -73,7 +56,7 @@ def not_a_diagram():
 
 @pytest.fixture
 def own(tmp_path, monkeypatch):
-    (tmp_path / "hump_map.py").write_text(textwrap.dedent(HELPER))
+    shutil.copy(HUMP_MAP, tmp_path / "hump_map.py")
     (tmp_path / "myplant.py").write_text(textwrap.dedent(PLANT))
     monkeypatch.chdir(tmp_path)
     return tmp_path
