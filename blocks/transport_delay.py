@@ -41,7 +41,7 @@ def delay_read(DB, off, cap, width, newest, q, t0, dt, y):
     th = 1.0 if late else s - jf
     j = jf + late * (newest - 1 - jf)
     a = j % cap
-    b = (j + 1) % cap
+    b = a + 1 if a + 1 < cap else 0          # (j + 1) % cap, without a second division
     om = 1.0 - th
     h00 = (1.0 + 2.0 * th) * om * om
     h10 = th * om * om * dt
@@ -56,9 +56,9 @@ def delay_read(DB, off, cap, width, newest, q, t0, dt, y):
 def delay_commit(DB, off, cap, width, k, dt, u):
     """Store sample k (value u and its backward-difference derivative)."""
     a = k % cap                      # % of Python: >= 0 for cap > 0
-    a1 = (k - 1) % cap
-    a2 = (k - 2) % cap
-    a3 = (k - 3) % cap
+    a1 = a - 1 if a > 0 else cap - 1     # (k - 1) % cap ... (k - 3) % cap, without divisions
+    a2 = a1 - 1 if a1 > 0 else cap - 1
+    a3 = a2 - 1 if a2 > 0 else cap - 1
     dv = off + cap * width
     for i in range(width):
         v = u[i]

@@ -19,7 +19,10 @@ lane and the C compiler computes it once per call instead of once per lane.
 A lane whose state goes non-finite is stopped as the single run stops (step_loop's
 _lane_stopped writes its time, the entry and its value after the lane's column,
 F[OLANE:OLANE + 3]); the other lanes go on. It keeps being advanced (on NaN), and its
-records after that time are dropped by the caller (blocks.engine.batch).
+records after that time are dropped by the caller (blocks.engine.batch). The check after
+each step is a branch-free pass over the lanes (step_loop._lane_fault), and _lane_stopped
+runs only when it finds a fault; the recorders run over the lanes only when lane 0's are
+due (runtime.records_due: their counters advance in lockstep).
 
     int ptes_batch_kernel(double *F, int64_t *I, double *REC, double t_end)
     int ptes_batch_outputs(double t, double *F, int64_t *I)
@@ -33,7 +36,7 @@ from .c_codegen import _head, helper_types
 from .c_translate import CTYPE, D, I64, OPAQUE, Arr, Extern, Unit
 from .c_types import c_double
 from .layout import N_IHEAD, N_TF, Layout
-from .runtime import record_row
+from .runtime import record_row, records_due
 from .stages import Code, Slope, View, stage_functions
 
 BATCH_KERNEL = "int ptes_batch_kernel(double *F, int64_t *I, double *REC, double t_end)"
@@ -119,15 +122,15 @@ def _render(unit: Unit, fn, uniform: dict, shared: dict, rings: dict) -> list:
         name, _ret = unit.function(call.fn, types, call.label)
         if call.comment:
             body.append(f"    /* {call.comment} */")
-        body += [f"    {'if (full) ' if call.start_only else ''}{{"] + [f"        {line}" for line in before]
+        body += [f"    {f'if ({call.guard}) ' if call.guard else ''}{{"] + [f"        {line}" for line in before]
         body += ["        PTES_LANES", "        for (lane = 0; lane < PTES_NL; lane++) {"]
         body += [f"            {line}" for line in head] + [f"            {name}({', '.join(codes)});",
                                                            "        }", "    }"]
     return [_head(fn), "{"] + body + ["    return 0;", "}", ""]
 
 
-def _wrapper(cname: str, inner: str, ret, types: list, stop: bool = False) -> list:
-    """A helper of the step loop over every lane; ``stop``: 1 when every lane has stopped."""
+def _args(types: list) -> tuple:
+    """(parameters, arguments of one lane's call) of a helper over the lanes."""
     params, args = [], []
     for k, t in enumerate(types):
         if isinstance(t, Arr):
@@ -136,13 +139,35 @@ def _wrapper(cname: str, inner: str, ret, types: list, stop: bool = False) -> li
         else:
             params.append(f"{CTYPE[t]} a{k}")
             args.append(f"a{k}")
-    call = f"{inner}({', '.join(args)})"
-    if stop:
-        return [f"static int {cname}({', '.join(params)})", "{", "    int64_t lane, stopped = 0;",
-                "    PTES_LANES", "    for (lane = 0; lane < PTES_NL; lane++) stopped += " + call + ";",
-                "    return stopped == PTES_NL;", "}", ""]
+    return params, args
+
+
+def _wrapper(cname: str, inner: str, types: list) -> list:
+    """A helper of the step loop over every lane."""
+    params, args = _args(types)
     return [f"static void {cname}({', '.join(params)})", "{", "    int64_t lane;", "    PTES_LANES",
-            f"    for (lane = 0; lane < PTES_NL; lane++) (void){call};", "}", ""]
+            f"    for (lane = 0; lane < PTES_NL; lane++) (void){inner}({', '.join(args)});", "}", ""]
+
+
+def _record_wrapper(cname: str, inner: str, due: str, types: list) -> list:
+    """The recorders over every lane: whether one is due is the same in every lane (their
+    counters advance in lockstep), so lane 0's answer decides whether the lanes' loop runs."""
+    params, args = _args(types)
+    return [f"static void {cname}({', '.join(params)})", "{", "    int64_t lane;",
+            f"    if ({due}(a1, a3, a5) == 0) return;", "    PTES_LANES",
+            f"    for (lane = 0; lane < PTES_NL; lane++) (void){inner}({', '.join(args)});", "}", ""]
+
+
+def _stop_wrapper(cname: str, fault: str, stopped: str, done: str) -> list:
+    """The divergence check over every lane, 1 when every lane has stopped: a branch-free pass
+    finds whether a running lane has a state that is not finite (the common answer, no),
+    and only then does each lane's _lane_stopped look for the entry."""
+    loop = "    for (lane = 0; lane < PTES_NL; lane++) "
+    return [f"static int {cname}(double *a0, double a1)", "{", "    int64_t lane, n = 0;",
+            "    PTES_LANES", loop + f"n += {fault}(a0 + lane);",
+            "    if (n != 0) {", "    " + loop + f"(void){stopped}(a0 + lane, a1);", "    }",
+            "    n = 0;", "    PTES_LANES", loop + f"n += {done}(a0 + lane);",
+            "    return n == PTES_NL;", "}", ""]
 
 
 def generate_batch_c(lay: Layout, lanes: int, olane: int, uniform: dict | None = None,
@@ -164,19 +189,25 @@ def generate_batch_c(lay: Layout, lanes: int, olane: int, uniform: dict | None =
     types = helper_types(FL, IL)
     wrappers, env = [], dict(consts, _evaluate_outputs=Extern("ptes_batch_outputs", I64),
                              **{fn.name: Extern(f"ptes{fn.name}", I64) for fn in fns})
+    lane_fns = {}
+    for name in [*step_loop.HELPERS, "_lane_stopped", "_lane_fault", "_lane_done"]:
+        lane_fns[name] = unit.function(getattr(step_loop, name), types[name], f"step_loop.{name}", consts)[0]
     for name in step_loop.HELPERS:
-        inner = "_lane_stopped" if name == "_stopped" else name
-        cname, ret = unit.function(getattr(step_loop, inner), types[inner], f"step_loop.{inner}", consts)
-        wrappers += _wrapper(f"ptes_b{name}", cname, ret, types[inner], stop=name == "_stopped")
+        if name == "_stopped":
+            wrappers += _stop_wrapper("ptes_b_stopped", lane_fns["_lane_fault"], lane_fns["_lane_stopped"],
+                                      lane_fns["_lane_done"])
+        else:
+            wrappers += _wrapper(f"ptes_b{name}", lane_fns[name], types[name])
         env[name] = Extern(f"ptes_b{name}", I64 if name == "_stopped" else None)
     rec_types = [FL, IL, FL, I64, I64, I64, D]
     rec = unit.function(record_row, rec_types, "record_row")[0]
-    wrappers += _wrapper("ptes_b_record_row", rec, None, rec_types)
+    due = unit.function(records_due, [IL, I64, I64], "records_due")[0]
+    wrappers += _record_wrapper("ptes_b_record_row", rec, due, rec_types)
     env["_record_row"] = Extern("ptes_b_record_row", None)
     run = unit.function(step_loop.run_steps, [FL, IL, FL, D, OPAQUE], "step_loop.run_steps", env)[0]
     protos = [_head(fn) + ";" for fn in fns] + [line for line in wrappers if line.startswith("static ")]
     protos = [p if p.endswith(";") else p + ";" for p in protos] + [f"{BATCH_KERNEL};", f"{BATCH_OUTPUTS};"]
-    entries = [BATCH_OUTPUTS, "{", "    return ptes_outputs(t, F, I, 1);", "}", "",
+    entries = [BATCH_OUTPUTS, "{", "    return ptes_outputs(t, F, I, 1, 1);", "}", "",
                BATCH_KERNEL, "{", f"    return (int){run}(F, I, REC, t_end);", "}", ""]
     return ("/* generated by blocks.engine.c_batch: the batched step kernel; do not edit */\n"
             f"#define PTES_NL {int(lanes)}\n" + LANES

@@ -11,7 +11,9 @@ kernels; each is written to a temporary file and renamed, so parallel processes
 never load a half-written library. Flags: -O2 -fno-fast-math -ffp-contract=off
 (no fused multiply-add: the same roundings as numba, measured bit-identical on
 every scenario) and -fno-math-errno (libm results unchanged, only errno is not
-set, as in numba; sqrt becomes one instruction); -g0 (zig cc's default has debug
+set, as in numba; sqrt becomes one instruction, and sin, cos and sqrt are pure functions that
+the compiler may hoist out of a loop or compute once for one argument: it must follow
+-fno-fast-math, which turns errno back on); -g0 (zig cc's default has debug
 information) and, for zig, -mcpu=baseline (its default is this machine's CPU: a
 pythonfmu FMU ships the library, ``fmu_build.runtime.kernel_ship``).
 """
@@ -32,15 +34,15 @@ from .backends import GET_C, BackendUnavailable, c_compiler_command, is_zig
 from .compiler import cache_dir
 
 #: bump when the flags or the kernel's C conventions change (part of the cache key)
-C_ABI = "1:no-errno"
-CFLAGS = ["-std=c99", "-O2", "-g0", "-fno-math-errno", "-fno-fast-math", "-ffp-contract=off", "-fPIC", "-shared"]
+C_ABI = "2:no-errno-after-no-fast-math"
+CFLAGS = ["-std=c99", "-O2", "-g0", "-fno-fast-math", "-fno-math-errno", "-ffp-contract=off", "-fPIC", "-shared"]
 # unused static helpers are by design (the prelude, a helper of a diagram without inputs):
 # clang warns about them, gcc does not
 WARN = ["-pedantic", "-Wall", "-Wextra", "-Werror", "-Wno-unused-function"]
 _loaded: dict = {}
 #: sha256 of a generated source -> a library already built from it (an FMU's shipped kernel)
 _shipped: dict = {}
-_generated: dict = {}    # (layout_key, method) -> the generated source, this process
+_generated: dict = {}    # (layout_key, method) -> (the generated source, its source_key), this process
 
 
 class CCompilerError(RuntimeError):
@@ -147,10 +149,11 @@ def load_c_kernel(layout, method: str = "rk4") -> CKernel:
     from .layout_key import layout_key
 
     shape = (layout_key(layout), method)
-    source = _generated.get(shape)
-    if source is None:
-        source = _generated[shape] = generate_c(layout, method)
-    key = source_key(source)
+    got = _generated.get(shape)
+    if got is None:
+        source = generate_c(layout, method)
+        got = _generated[shape] = (source, source_key(source))
+    source, key = got
     if key not in _loaded:
         lib = _shipped.get(hashlib.sha256(source.encode()).hexdigest())
         _loaded[key] = CKernel(lib if lib is not None else build_library(source), source)

@@ -76,7 +76,7 @@ def _render(fn, V: _Views, name_of) -> list:
                 args.append(name_of(a.fn))
         if call.comment:
             body.append(f"    # {call.comment}")
-        body.append(f"    {'if full: ' if call.start_only else ''}{name_of(call.fn)}({', '.join(args)})")
+        body.append(f"    {f'if {call.guard}: ' if call.guard else ''}{name_of(call.fn)}({', '.join(args)})")
     return ["", "", "@_jit_stage", f"def {fn.name}({params}, VV):"] + body + ["    return 0"]
 
 
@@ -112,7 +112,7 @@ def generate(lay: Layout, method: str = "rk4"):
         src += _loop_text(helper, "@_jit_stage")
     src += ["", "", "@_jit_helper", "def _evaluate_outputs(t, F, I):",
             '    """Outputs at time t for the stored state."""'] + V.setup() + [
-        "    _outputs(t, F, I, True, VV)", "    return 0"]
+        "    _outputs(t, F, I, True, True, VV)", "    return 0"]
     src += ["", "", "@_jit_cached", "def evaluate_outputs(t, F, I):",
             '    """Outputs at time t for the stored state (called from Python)."""',
             "    return _evaluate_outputs(t, F, I)"]

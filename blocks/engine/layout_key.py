@@ -43,7 +43,15 @@ def history_key(h):
 
 
 def layout_key(lay) -> tuple:
-    """The key of everything a generated kernel depends on besides the numbers in F."""
+    """The key of everything a generated kernel depends on besides the numbers in F (computed
+    once a layout: what it depends on is fixed when the layout is built)."""
+    key = lay.__dict__.get("_layout_key")
+    if key is None:
+        key = lay.__dict__["_layout_key"] = _key(lay)
+    return key
+
+
+def _key(lay) -> tuple:
     out = [tuple(lay.schedule), lay.nx, lay.ns, lay.np_, lay.odb, tuple(lay.delays), tuple(lay.dynamic),
            tuple(lay.projected), tuple(lay.ext.items()), tuple(lay.ext_order), tuple(lay.out.items())]
     for path, sl in lay.slots.items():

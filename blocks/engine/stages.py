@@ -3,7 +3,10 @@
 ``stage_functions(layout)`` says which function is called on which part of F in each of
 the four stage functions the step loop (step_loop.py) calls: ``_outputs`` (external input
 polynomials, then every block's output function or delay read, in the sorted order),
-``_derivs``, ``_commit`` and ``_project``. codegen renders it as numba/Python (views
+``_derivs``, ``_commit`` and ``_project``. ``_outputs(t, F, I, full, fresh)`` skips the calls
+of blocks that only the step start needs unless ``full``, and those of blocks without states
+or inputs (a dither, a noise source: functions of t) unless ``fresh`` (t differs from the
+time of the last ``_outputs`` call in this kernel call). codegen renders it as numba/Python (views
 F[a:b] made once per kernel call), c_codegen as C (pointers F + a, every function
 translated by c_translate). An argument is
 
@@ -67,6 +70,12 @@ class Call:
     label: str                      # for the C translator's messages: 'Block.role', 'delay_read', ...
     start_only: bool = False        # _outputs: only when full (the step start)
     comment: str = ""               # the block path and type, above the call
+    time_only: bool = False         # _outputs: only when fresh (a time not seen before)
+
+    @property
+    def guard(self):
+        """The flag of _outputs under which the call runs (None: always)."""
+        return "full" if self.start_only else ("fresh" if self.time_only else None)
 
 
 @dataclass
@@ -113,7 +122,7 @@ def _delay_args(lay, d, width, head):
 def stage_functions(lay: Layout) -> list:
     """[_outputs, _derivs, _commit, _project] of this layout."""
     ox, op, os_, otf = lay.ox, lay.op, lay.os, lay.otf
-    outputs = StageFunction("_outputs", [("t", D), ("F", F_), ("I", Arr(I64)), ("full", BOOL)],
+    outputs = StageFunction("_outputs", [("t", D), ("F", F_), ("I", Arr(I64)), ("full", BOOL), ("fresh", BOOL)],
                             [("newest", I64, f"I[{I_NEXT}] - 1"), ("t0", D, f"F[{otf + T_ZERO}]"),
                              ("dt", D, f"F[{otf + T_DT}]")])
     if lay.n_ext:
@@ -136,7 +145,12 @@ def stage_functions(lay: Layout) -> list:
         args = [Code("t", D), View(ox + sl.x[0], sl.x[1]), View(op + sl.p[0], sl.p[1])]
         args += [View(os_ + o, n) for o, n in sl.ins] + [View(os_ + o, n) for o, n in sl.outs]
         args += [Passed(f) for f in blk.extra_funcs]
-        outputs.calls.append(Call(blk.output_fn, args, f"{type(blk).__name__}.output", path not in inner, comment))
+        start_only = path not in inner
+        # no state and no inputs: its outputs are a function of t (its parameters are fixed
+        # within a kernel call), still in F from the last stage at the same time
+        time_only = not start_only and sl.x[1] == 0 and not sl.ins
+        outputs.calls.append(Call(blk.output_fn, args, f"{type(blk).__name__}.output", start_only,
+                                  comment + (" (a new time only)" if time_only else ""), time_only))
 
     derivs = StageFunction("_derivs", [("t", D), ("F", F_), ("dxo", I64)])
     for path in lay.dynamic:

@@ -16,8 +16,9 @@ The loop uses names that belong to one layout, bound by the code generators:
   the slots and the return code), emitted as module constants by codegen (numba, Python)
   and given to the C translator by c_codegen;
 * the stage functions of the layout, generated from one description (stages.py):
-  ``_outputs(t, F, I, full, VV)`` (the blocks' outputs in sorted order; full = False
-  skips those only the step start needs), ``_derivs(t, F, dxo, VV)`` (the slopes into
+  ``_outputs(t, F, I, full, fresh, VV)`` (the blocks' outputs in sorted order; full = False
+  skips those only the step start needs, fresh = False those that are functions of t alone,
+  at a stage time equal to the last one: RK4's two midpoints), ``_derivs(t, F, dxo, VV)`` (the slopes into
   F[dxo:dxo + NX]), ``_commit(F, I, k, dt, VV)`` (the delay lines at grid point k),
   ``_project(F, VV)``, ``_evaluate_outputs(t, F, I)`` (outputs of the stored state) and
   ``kernel(F, I, REC, t_end)`` (the entry around run_steps).
@@ -97,6 +98,21 @@ def _stopped(F, t):
     return _first_nonfinite(F, OX, NX) < NX
 
 
+def _lane_fault(F):
+    """A batch's lane (c_batch), without a branch so that the loop over the lanes vectorizes:
+    1 when it runs and an entry of its state is not finite (x * 0.0 is 0 for a finite x,
+    NaN otherwise), else 0. Only then does _lane_stopped look for the entry."""
+    acc = 0.0
+    for i in range(NX):
+        acc += F[OX + i] * 0.0
+    return (acc != acc) & (F[OLANE] != F[OLANE])
+
+
+def _lane_done(F):
+    """A batch's lane: 1 once it has stopped, 0 while it runs."""
+    return F[OLANE] == F[OLANE]
+
+
 def _lane_stopped(F, t):
     """A batch's lane (c_batch): 1 once its state has been not finite, 0 while it runs. The
     first time, its time, the entry's index and its value go to F[OLANE:OLANE + 3] (the time
@@ -122,6 +138,8 @@ def run_steps(F, I, REC, t_end, VV):
     snap = 1e-9 * dt
     check = F[OTF + T_CARRY_ON] == 0.0
     code = 0
+    t_last = t
+    first = True
     while t_end - t > snap:
         to_grid = dt - frac
         lands = t_end - t >= to_grid - snap
@@ -132,7 +150,9 @@ def run_steps(F, I, REC, t_end, VV):
             ts = t + cst * h
             if st > 0:
                 _stage_state(F, cst * h, OW + NX + NX * (st - 1))
-            _outputs(ts, F, I, st == 0, VV)
+            _outputs(ts, F, I, st == 0, first or ts != t_last, VV)
+            t_last = ts
+            first = False
             if st == 0 and frac == 0.0:
                 if kg == I[I_NEXT]:
                     _commit(F, I, kg, dt, VV)

@@ -31,7 +31,7 @@ from pathlib import Path
 
 from blocks.engine.backends import GET_C, c_compiler_command, is_zig, zig_command
 
-CFLAGS = ["-std=c99", "-O2", "-fno-math-errno", "-fno-fast-math", "-ffp-contract=off", "-fvisibility=hidden"]
+CFLAGS = ["-std=c99", "-O2", "-fno-fast-math", "-fno-math-errno", "-ffp-contract=off", "-fvisibility=hidden"]
 WARN = ["-pedantic", "-Wall", "-Wextra", "-Werror"]
 MINGW = "x86_64-w64-mingw32-gcc"
 ZIG_HINT = "pip install 'khv-ptes[cross]' (the PyPI package ziglang)"
