@@ -232,11 +232,20 @@ def simulate_batch(sims, t_end: float, record=None, every: int = 1, lanes: int |
     return out
 
 
+#: the lanes' rows start on a cache line: an unaligned vector load that crosses two lines
+#: costs the batched kernel about a fifth of its time (numpy's large arrays are 16-byte aligned)
+ALIGN = 64
+
+
 def _buffer(buffers: dict, name: str, shape: tuple, dtype) -> np.ndarray:
-    """buffers[name] if it has this shape and type (a previous batch's), else a new one there."""
+    """buffers[name] if it has this shape and type (a previous batch's), else a new one there,
+    aligned to ALIGN bytes."""
     got = buffers.get(name)
     if got is None or got.shape != shape or got.dtype != dtype:
-        got = buffers[name] = np.empty(shape, dtype=dtype)
+        size = int(np.prod(shape))
+        raw = np.empty(size + ALIGN // np.dtype(dtype).itemsize, dtype=dtype)
+        skip = (-raw.ctypes.data % ALIGN) // raw.itemsize
+        got = buffers[name] = raw[skip:skip + size].reshape(shape)
     return got
 
 

@@ -70,8 +70,12 @@ def test_64_varied_lanes_are_their_single_runs_one_diverges():
 def test_shared_parameters_are_compiled_in_and_padding_lanes_are_dropped():
     points = [dict(a=0.3 + 0.05 * k, theta0=0.1 * k) for k in range(5)]      # omega the same in all
     sims = _sims(points)
-    out = batch.simulate_batch(sims, 1.0, record=RECORD, every=EVERY, lanes=8)
+    buffers: dict = {}
+    out = batch.simulate_batch(sims, 1.0, record=RECORD, every=EVERY, lanes=8, buffers=buffers)
     assert len(out) == 5
+    # the lanes' rows start on a cache line (the vector loads of the lane loops)
+    assert sorted(buffers) == ["F", "I", "REC"]
+    assert all(b.ctypes.data % batch.ALIGN == 0 and b.flags.c_contiguous for b in buffers.values())
     src = batch.batch_kernel(sims, 8).source
     assert "#define PTES_NL 8" in src and "? " in src          # a uniform entry's table lookup
     # the cache key (the source) names this machine's CPU: -march=native is never shared
