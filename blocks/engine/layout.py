@@ -191,9 +191,11 @@ def build_layout(flat: Flat) -> Layout:
     return lay
 
 
-def initial_arrays(lay: Layout, t0: float, dt: float):
-    """Fresh (F, I) with initial states, parameters and delay histories."""
-    caps, widths = [], []
+def _rings(lay: Layout, t0: float, dt: float) -> list:
+    """[(capacity, width, its history's (values, derivatives), [delays that read it])] of the
+    delay rings: delays of one signal whose histories are the same numbers share one ring of
+    the largest capacity (each commits the same samples to it; each reads its own delay)."""
+    caps = []
     for path in lay.delays:
         blk, line = lay.slots[path].block, lay.lines[path]
         tau = float(blk.params[line.tau_param])
@@ -201,8 +203,33 @@ def initial_arrays(lay: Layout, t0: float, dt: float):
             raise ValueError(f"{type(blk).__name__} {path!r}: {line.tau_param} = {tau!r} must be "
                              f">= dt = {dt!r}")
         caps.append(line.capacity(dt))
-        widths.append(line.width)
-    ndb = sum(2 * c * w for c, w in zip(caps, widths))
+    groups: dict = {}
+    for d, path in enumerate(lay.delays):
+        line = lay.lines[path]
+        groups.setdefault((tuple(lay.slots[path].ins[0]), line.width, line.read, line.commit), []).append(d)
+    rings = []
+    for members in groups.values():
+        cap = max(caps[d] for d in members)
+        times = t0 + np.arange(-(cap - 1), 0) * dt
+        mine: list = []
+        for d in members:
+            line = lay.lines[lay.delays[d]]
+            vals, ders = (np.reshape(np.asarray(x, dtype=float), (cap - 1, line.width))
+                          for x in line.history(times, dt))
+            same = next((r for r in mine if np.array_equal(r[2][0].view(np.int64), vals.view(np.int64))
+                         and np.array_equal(r[2][1].view(np.int64), ders.view(np.int64))), None)
+            if same is None:
+                mine.append((cap, line.width, (vals, ders), [d]))
+            else:
+                same[3].append(d)
+        rings += mine
+    return rings
+
+
+def initial_arrays(lay: Layout, t0: float, dt: float):
+    """Fresh (F, I) with initial states, parameters and delay histories."""
+    rings = _rings(lay, t0, dt)
+    ndb = sum(2 * cap * w for cap, w, _h, _d in rings)
     F = np.zeros(lay.odb + ndb)
     I = np.zeros(lay.orec + 1, dtype=np.int64)   # recorders appended by recording_arrays
     for path, sl in lay.slots.items():
@@ -214,15 +241,13 @@ def initial_arrays(lay: Layout, t0: float, dt: float):
     F[lay.otf + T_DT] = dt
     F[lay.otf + T_REF] = t0
     off = 0
-    for d, path in enumerate(lay.delays):
-        cap, w = caps[d], widths[d]
-        I[N_IHEAD + 2 * d] = off
-        I[N_IHEAD + 2 * d + 1] = cap
-        ks = np.arange(-(cap - 1), 0)
-        vals, ders = lay.lines[path].history(t0 + ks * dt, dt)
+    for cap, w, (vals, ders), readers in rings:
+        for d in readers:
+            I[N_IHEAD + 2 * d] = off
+            I[N_IHEAD + 2 * d + 1] = cap
         base = lay.odb + off          # sample k < 0 in ring slot k % cap = k + cap: slots 1..cap-1
-        F[base + w: base + cap * w] = np.reshape(vals, (cap - 1, w)).ravel()
-        F[base + cap * w + w: base + 2 * cap * w] = np.reshape(ders, (cap - 1, w)).ravel()
+        F[base + w: base + cap * w] = vals.ravel()
+        F[base + cap * w + w: base + 2 * cap * w] = ders.ravel()
         off += 2 * cap * w
     return F, I
 
