@@ -1,7 +1,7 @@
 """Benchmark: runs per second of `ptes sweep` on the scalar example (t_end = 100 s, dt = 1e-4).
 
     python benchmarks/bench_sweep.py [--runs 6] [--backend numba|c] [--t-end 100]
-    python benchmarks/bench_sweep.py --batches 1,4,16,64,256 [--t-end 10] [--runs 16]
+    python benchmarks/bench_sweep.py --batches 1,4,16,64,256 [--t-end 10] [--runs 16] [--rounds 2]
 
 Four ways to make the same runs (a over [0.4, 0.7], one diagram shape; the kernel is
 built before any timing):
@@ -14,7 +14,9 @@ built before any timing):
 With --batches 1,4,16,64,256: runs/s per core (sweep(workers=1), one process) of the
 batched C kernel at each batch size against --batch 1 in the same run, for the scalar
 example (theta0 and a varied, omega shared; then omega varied per lane too) and the
-multivariable one (a and y_star; then omega per lane), over --t-end (default 10 s here).
+multivariable one (a and y_star; then omega per lane), over --t-end (default 10 s here); each
+of --rounds rounds times --batch 1 and then every size, and the best rate of each is kept
+(a noisy machine slows some runs, never speeds one up).
 
 Prints runs/s; busy: the time the workers spent in runs over workers x wall time (1: the
 sweep machinery costs nothing between runs; below 1 on a loaded machine the workers
@@ -48,6 +50,8 @@ def main(argv=None):
     ap.add_argument("--backend", default="numba", choices=("numba", "c"))
     ap.add_argument("--batches", default=None, metavar="B1,B2,...",
                     help="batch sizes to time against --batch 1 (the batched kernel's table)")
+    ap.add_argument("--rounds", type=int, default=2,
+                    help="with --batches: rounds of every batch size after --batch 1; the best of each is kept")
     ap.add_argument("--cases", default=None, metavar="scalar,multivar",
                     help="with --batches: the examples to time (default both)")
     args = ap.parse_args(argv)
@@ -134,12 +138,13 @@ def batch_table(args) -> None:
             sweep(scenario, vary, **kw)
             return n / (time.perf_counter() - t)
 
-        base = rate(1, args.runs)
-        cells = []
-        for b in sizes:
-            # 2 b points: sweep(workers=1) makes two tasks or more, so each is a batch of b lanes
-            r = base if b == 1 else rate(b, max(2 * b, args.runs))
-            cells.append(f"{b}: {r:6.2f} ({r / base:4.1f}x)")
+        best = dict.fromkeys([1, *sizes], 0.0)
+        for _round in range(args.rounds):          # each size right after --batch 1, in turn
+            for b in best:
+                # 2 b points: sweep(workers=1) makes two tasks or more, so each is a batch of b lanes
+                best[b] = max(best[b], rate(b, args.runs if b == 1 else max(2 * b, args.runs)))
+        base = best[1]
+        cells = [f"{b}: {best[b]:6.2f} ({best[b] / base:4.1f}x)" for b in sizes]
         print(f"  {scenario:8s} {label:14s} --batch 1 {base:6.2f} runs/s | " + " | ".join(cells))
     from blocks import Simulator
     from systems.studies.scenarios import get

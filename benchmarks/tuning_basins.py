@@ -1,7 +1,7 @@
 """The basins of convergence of docs/tuning.md: four `ptes sweep` grids (quartic and linex maps,
 over (theta0, a) and (Gamma0, a)), their tables and heatmaps, and the averaged-system prediction.
 
-    python benchmarks/tuning_basins.py [--out DIR] [--workers N] [--tables-only]
+    python benchmarks/tuning_basins.py [--out DIR] [--workers N] [--batch N] [--sweeps A,B] [--tables-only]
 
 Writes DIR/tuning_<map>_<pair>.csv (default DIR: a temporary folder), the heatmaps
 docs/figures/tuning_<map>_<pair>.png, and prints one markdown table per sweep: each cell
@@ -19,6 +19,7 @@ import csv
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -35,19 +36,24 @@ SWEEPS = {
 }
 
 
-def run_sweeps(out: Path, workers: int) -> None:
-    for name, (scenario, vary, band) in SWEEPS.items():
+def run_sweeps(out: Path, workers: int, names, batch: int | None = None) -> None:
+    for name in names:
+        scenario, vary, band = SWEEPS[name]
         cmd = [sys.executable, "-m", "ptes", "sweep", scenario, "--vary", vary, "--vary", A_SPEC,
                "--band", str(band), "--backend", "c", "--workers", str(workers),
                "--out", str(out / f"tuning_{name}.csv"),
                "--plot", str(ROOT / "docs" / "figures" / f"tuning_{name}.png"), "--quiet"]
+        cmd += ["--batch", str(batch)] if batch is not None else []
         print("$", " ".join(cmd[1:]), flush=True)
+        wall = time.perf_counter()
         subprocess.run(cmd, cwd=ROOT, check=False)      # exit 1: some points not ok, as expected
+        print(f"  {time.perf_counter() - wall:.1f} s of wall time", flush=True)
 
 
 def averaged_settles(scenario: str, overrides: dict, band: float) -> bool:
     """The averaged system (no dither) of the same point ends within band of theta* at t_end."""
     from blocks import Simulator
+    from blocks.engine.divergence import DivergenceError
 
     from systems.algorithms.map_loops import averaged_loop
     from systems.studies.scenarios import get
@@ -57,7 +63,7 @@ def averaged_settles(scenario: str, overrides: dict, band: float) -> bool:
         p = sc.make_params(**overrides)
         sim = Simulator(averaged_loop(p), 1e-3, backend="c")
         res = sim.simulate(sc.t_end, record=["theta_hat"], every=100)
-    except ValueError:
+    except (ValueError, DivergenceError):       # refused, or the averaged system diverges too
         return False
     return bool(abs(float(res["theta_hat"][-1]) - p.theta_star) < band)
 
@@ -138,15 +144,22 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=None)
     ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--batch", type=int, default=None, help="ptes sweep --batch (default: its default)")
+    ap.add_argument("--sweeps", default=",".join(SWEEPS), help=f"some of {','.join(SWEEPS)}")
     ap.add_argument("--tables-only", action="store_true", help="tables of the CSVs already in --out")
     ap.add_argument("--no-predict", action="store_true", help="skip the averaged-system verdicts")
     ap.add_argument("--no-recipe", action="store_true", help="skip the recipe runs")
     args = ap.parse_args(argv)
     out = args.out or Path(tempfile.mkdtemp(prefix="tuning_"))
     out.mkdir(parents=True, exist_ok=True)
+    names = args.sweeps.split(",")
+    unknown = sorted(set(names) - set(SWEEPS))
+    if unknown:
+        ap.error(f"--sweeps {unknown} are not among {list(SWEEPS)}")
     if not args.tables_only:
-        run_sweeps(out, args.workers)
-    for name, (scenario, _vary, band) in SWEEPS.items():
+        run_sweeps(out, args.workers, names, args.batch)
+    for name in names:
+        scenario, _vary, band = SWEEPS[name]
         print(f"\n{name} (band {band}):\n")
         print(table(out / f"tuning_{name}.csv", scenario, band, not args.no_predict))
     if not args.no_recipe:

@@ -151,10 +151,21 @@ class _BatchLib:
         vp, dbl = ctypes.c_void_p, ctypes.c_double
         lib.ptes_batch_kernel.argtypes = [vp, vp, vp, dbl]
         lib.ptes_batch_outputs.argtypes = [dbl, vp, vp]
+        lib.ptes_batch_columns.argtypes = [vp, vp, ctypes.c_int64]
         lib.ptes_batch_kernel.restype = lib.ptes_batch_outputs.restype = ctypes.c_int
+        lib.ptes_batch_columns.restype = ctypes.c_int
 
     def run(self, F, I, REC, t_end):
         return self.lib.ptes_batch_kernel(F.ctypes.data, I.ctypes.data, REC.ctypes.data, float(t_end))
+
+    def columns(self, out, arrays) -> None:
+        """out[:n, k] = arrays[k] (float64, each of length n; one per lane, as many as out's columns)."""
+        n = arrays[0].size
+        if out.shape[1] != len(arrays) or out.shape[0] < n or not out.flags.c_contiguous or \
+                any(a.dtype != np.float64 or a.size != n or not a.flags.c_contiguous for a in arrays):
+            raise ValueError("columns: one contiguous float64 array of one length a lane")
+        ptrs = np.array([a.ctypes.data for a in arrays], dtype=np.uintp)
+        self.lib.ptes_batch_columns(out.ctypes.data, ptrs.ctypes.data, n)
 
 
 def simulate_batch(sims, t_end: float, record=None, every: int = 1, lanes: int | None = None,
@@ -201,12 +212,12 @@ def simulate_batch(sims, t_end: float, record=None, every: int = 1, lanes: int |
     nF = sims[0].F.size
     buffers = {} if buffers is None else buffers
     F = _buffer(buffers, "F", (nF + N_LANE_STATUS, lanes), np.float64)
-    _columns(F, [s.F for s in sims] + [sims[0].F] * pad)
+    kern.columns(F, [s.F for s in sims] + [sims[0].F] * pad)
     F[nF] = np.nan
     F[nF + 1:] = 0.0
     F[sims[0].layout.otf + T_CARRY_ON] = 0.0     # every lane stops at a non-finite state
     I = _buffer(buffers, "I", (plans[0][3].size, lanes), np.int64)
-    _columns(I, [p[3] for p in plans] + [plans[0][3]] * pad)
+    np.stack([p[3] for p in plans] + [plans[0][3]] * pad, axis=1, out=I)
     REC = _buffer(buffers, "REC", (plans[0][4].size, lanes), np.float64)
     REC[:] = 0.0                                 # recording_arrays' REC: zeros
     kern.run(F, I, REC, t_end)
@@ -247,25 +258,6 @@ def _buffer(buffers: dict, name: str, shape: tuple, dtype) -> np.ndarray:
         skip = (-raw.ctypes.data % ALIGN) // raw.itemsize
         got = buffers[name] = raw[skip:skip + size].reshape(shape)
     return got
-
-
-def _columns(out, arrays, block: int = 1024) -> None:
-    """out[:n, k] = arrays[k] for every k, a block of rows at a time (cache-friendly); a block
-    whose rows are the same bits in every array (most of a delay's history) is broadcast."""
-    n = arrays[0].size
-    first = arrays[0]
-    starts = np.arange(0, n, block)
-    differs = np.zeros(starts.size, dtype=bool)
-    ref = first.view(np.int64)
-    for x in arrays[1:]:
-        if x is not first:
-            differs |= np.logical_or.reduceat(x.view(np.int64) != ref, starts)
-    for a, diff in zip(starts.tolist(), differs.tolist()):
-        b = min(a + block, n)
-        if diff:
-            np.stack([x[a:b] for x in arrays], axis=1, out=out[a:b])
-        else:
-            out[a:b] = first[a:b, None]
 
 
 def _drop_rows_from(sim, recs, t_stop):

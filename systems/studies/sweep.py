@@ -31,7 +31,7 @@ from blocks.engine.backends import resolve as resolve_backend
 
 from systems.studies import sweep_status
 from systems.studies.cli_tools import check_input_path
-from systems.studies.sweep_batch import DEFAULT_BATCH, check_batch, tasks as batch_tasks
+from systems.studies.sweep_batch import DEFAULT_BATCH, check_batch, release_buffers, tasks as batch_tasks
 from systems.studies.sweep_run import METRICS, Job, connect_dask, execute
 from systems.studies.sweep_spec import PHASES, Plan, make_plan
 
@@ -254,6 +254,7 @@ def sweep(scenario: str, vary, set=(), samples: int | None = None, seed: int | N
             progress(len(done), total)
         execute(jobs, on_row, int(workers), client, partial(batch_tasks, batch=batch))
     finally:
+        release_buffers()             # those of the batches run in this process (workers = 1)
         if fh is not None:
             fh.close()
         if own:

@@ -21,6 +21,15 @@ from systems.studies.sweep_run import RECORD, Job, failed_row, metrics, one_poin
 
 #: lanes of a batch when --batch is not given (benchmarks/bench_sweep.py, docs/performance.md)
 DEFAULT_BATCH = 64
+#: the batches' arrays, reused by every batch of this process of the same shape (a worker runs
+#: many tasks: their pages are allocated and zeroed once); one set (simulate_batch replaces an
+#: array of another shape), dropped by release_buffers at the end of a sweep
+_BUFFERS: dict = {}
+
+
+def release_buffers() -> None:
+    """Free the batches' arrays of this process."""
+    _BUFFERS.clear()
 
 
 def check_batch(batch) -> int:
@@ -113,7 +122,6 @@ def run_batch(jobs, lanes: int = DEFAULT_BATCH) -> list:
             rows.append(got)
         else:
             ready.append((job, *got))
-    buffers: dict = {}                # the batches' arrays, reused from one batch to the next
     for members in group([r[1] for r in ready]):
         todo = [ready[k] for k in members]
         while todo:
@@ -127,7 +135,7 @@ def run_batch(jobs, lanes: int = DEFAULT_BATCH) -> list:
                     out = [_single(part[0][1], job0.t_end, every)]
                 else:
                     out = simulate_batch([r[1] for r in part], job0.t_end, RECORD, every, lanes=n,
-                                         on_nonfinite="raise", buffers=buffers)
+                                         on_nonfinite="raise", buffers=_BUFFERS)
             wall = (time.perf_counter() - wall) / len(part)
             for (job, sim, p, _e), (res, err) in zip(part, out):
                 rows.append(_row(job, sim, p, res, err, wall))
