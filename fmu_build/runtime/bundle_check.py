@@ -3,7 +3,8 @@
 The bundled packages live under a name unique to the FMU and its code
 (``ptes_<model>_<hash>``, see ``fmu_build.python_build``); ``check_bundle`` verifies at
 instantiation that the files still have the hashes recorded at build time and
-that nothing imported under that name in this process differs from them.
+that nothing imported under that name in this process differs from them. A check that
+passed is redone in the same process only when what it read changed (``_passed``).
 """
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import json
 import os
 import sys
 from pathlib import Path
+from stat import S_ISREG
 
 
 class BundleError(RuntimeError):
@@ -61,6 +63,43 @@ def _keep_source(path: str, data: bytes) -> None:
         linecache.cache[key] = (len(data), None, lines, key)
 
 
+#: checks passed in this process: (resources, package, manifest text) -> the modules then (_modules)
+_passed: dict = {}
+
+
+def _stat_key(path):
+    """A file's identity and change times (ctime moves on every write, even when the mtime is
+    put back); None when it is no file (a master deleted the extracted FMU)."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns) if S_ISREG(st.st_mode) else None
+
+
+def _modules(package: str, script: dict | None) -> tuple:
+    """Every module imported under the bundle's name (and the entry script): name, file, its stat."""
+    out = []
+    for name, mod in list(sys.modules.items()):
+        if name == package or name.startswith(package + ".") or (script and name == script["module"]):
+            f = getattr(mod, "__file__", None)
+            out.append((name, f, f and _stat_key(f)))
+    return tuple(out)
+
+
+def _unchanged(resources: str, package: str, manifest: dict) -> bool:
+    """Every bundled file and the entry script still have their recorded hashes (read, no more)."""
+    items = [(os.path.join(resources, package, *rel.split("/")), digest)
+             for rel, digest in manifest["files"].items()]
+    script = manifest.get("script")
+    if script:
+        items.append((os.path.join(resources, script["file"]), script["sha256"]))
+    try:
+        return all(_sha256(f) == digest for f, digest in items)
+    except OSError:
+        return False
+
+
 def check_bundle(resources: str, package: str) -> dict:
     """Refuse to run anything but this FMU's own bundled code; return the manifest.
 
@@ -72,9 +111,15 @@ def check_bundle(resources: str, package: str) -> dict:
     """
     root = Path(resources) / package
     try:
-        manifest = json.loads((root / "MANIFEST.json").read_text())
+        text = (root / "MANIFEST.json").read_text()
+        manifest = json.loads(text)
     except (OSError, ValueError) as e:
         raise BundleError(f"cannot read the bundle manifest {root / 'MANIFEST.json'}: {e}") from None
+    # a check that passed in this process is made in full again only when a module was imported
+    # (or replaced) under the bundle's name since, or a bundled file's content changed
+    key, script = (str(resources), package, text), manifest.get("script")
+    if key in _passed and _passed[key] == _modules(package, script) and _unchanged(resources, package, manifest):
+        return manifest
     files = manifest["files"]
     for rel, digest in files.items():
         f = os.path.join(resources, package, *rel.split("/"))
@@ -83,7 +128,6 @@ def check_bundle(resources: str, package: str) -> dict:
         if not _vouch(f, digest):
             raise BundleError(f"bundled file {package}/{rel} differs from the one this FMU was built "
                               f"with (sha256 {_sha256(f)[:12]} != {digest[:12]}); rebuild the FMU")
-    script = manifest.get("script")
     if script:
         mod = sys.modules.get(script["module"])
         paths = [os.path.join(resources, script["file"])]
@@ -112,6 +156,7 @@ def check_bundle(resources: str, package: str) -> dict:
             raise BundleError(f"module {name} is already imported in this process from {path}, "
                               f"which is not this FMU's bundled {package}/{rel}; refusing to run "
                               "other code (use a fresh process or rebuild the FMU)")
+    _passed[key] = _modules(package, script)
     return manifest
 
 

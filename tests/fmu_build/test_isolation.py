@@ -81,6 +81,7 @@ def test_tampered_bundle_fails_at_instantiation_with_the_reason(fmu_dir, tmp_pat
 def test_foreign_module_under_the_bundle_name_is_refused(fmu_dir, tmp_path):
     fmu = fmu_dir / "ExpNewtonController.fmu"
     pkg = manifest(fmu)["package"]
+    Fmu(fmu, "genuine").f.close()           # the bundle is imported (as by an FMU run before)
     name = f"{pkg}.blocks.gain"
     impostor = tmp_path / "gain.py"
     impostor.write_text("# not the bundled code\n")
@@ -97,3 +98,41 @@ def test_foreign_module_under_the_bundle_name_is_refused(fmu_dir, tmp_path):
             sys.modules.pop(name, None)
         else:
             sys.modules[name] = saved
+
+
+def test_a_check_passed_in_this_process_is_made_again_after_an_edit(fmu_dir, tmp_path):
+    """check_bundle does not redo a check that passed in this process unless something changed:
+    a bundled file edited later (same size, its mtime put back) is refused at the next check, and
+    so is a module imported under the bundle's name from elsewhere."""
+    import os
+    from pathlib import Path
+
+    from fmpy import extract
+
+    src = fmu_dir / "DelayedQuadraticMap.fmu"
+    pkg = manifest(src)["package"]
+    Fmu(src, "genuine").f.close()           # the bundle's own check runs in this process
+    bundled = sys.modules[f"{pkg}.fmu_build.runtime.bundle_check"]
+    BundleError, check_bundle = bundled.BundleError, bundled.check_bundle
+    resources = str(Path(extract(str(src), str(tmp_path / "unzip"))) / "resources")
+    assert check_bundle(resources, pkg)["package"] == pkg
+    assert check_bundle(resources, pkg)["package"] == pkg           # passed before: not redone
+    name = f"{pkg}.blocks.gain"
+    impostor = tmp_path / "gain.py"
+    impostor.write_text("# not the bundled code\n")
+    fake = types.ModuleType(name)
+    fake.__file__ = str(impostor)
+    sys.modules[name] = fake
+    try:
+        with pytest.raises(BundleError, match=f"module {name} is already imported in this process"):
+            check_bundle(resources, pkg)
+    finally:
+        sys.modules.pop(name, None)
+    assert check_bundle(resources, pkg)["package"] == pkg
+    f = Path(resources) / pkg / "blocks" / "static_map.py"
+    st, data = f.stat(), f.read_bytes()
+    f.write_bytes(data.replace(b"0.5 * acc", b"0.5 * acd"))
+    os.utime(f, ns=(st.st_atime_ns, st.st_mtime_ns))
+    assert f.stat().st_size == st.st_size and f.stat().st_mtime_ns == st.st_mtime_ns
+    with pytest.raises(BundleError, match=f"bundled file {pkg}/blocks/static_map.py differs"):
+        check_bundle(resources, pkg)
