@@ -49,10 +49,29 @@ def fmu_dir(tmp_path_factory) -> Path:
 SSP_STOP = 60.0
 
 
+#: the test that collects libcosim's run, and the xdist group of the files that use fmu_dir
+#: (tests/conftest.py); the run starts with the group's first test when that test is collected
+_LIBCOSIM_TEST = "fmu_build/test_ssp.py::test_libcosim_from_ssp_file"
+_PYTHON_FMU_GROUP = "fmu_build"
+
+
+@pytest.fixture(autouse=True)
+def _libcosim_early(request):
+    """libcosim's SSP run (85 s of one core) starts with the first test of the Python FMUs' group
+    (one worker), so that it runs next to that group's other tests, not alone at test_ssp. Only in
+    a session that collected test_ssp's libcosim test: a run of other files does not start it."""
+    session = request.session
+    if not hasattr(session, "_ptes_libcosim"):
+        session._ptes_libcosim = any(item.nodeid.endswith(_LIBCOSIM_TEST) for item in session.items)
+    mark = request.node.get_closest_marker("xdist_group")
+    if session._ptes_libcosim and mark is not None and mark.args[0] == _PYTHON_FMU_GROUP:
+        request.getfixturevalue("libcosim_background")
+
+
 @pytest.fixture(scope="session")
 def libcosim_background(fmu_dir, tmp_path_factory):
-    """Start the libcosim run of KHVClosedLoop.ssp (as test_ssp begins); test_ssp collects it at
-    the end. Not autouse: a run of other files starts neither it nor the Python FMUs' build."""
+    """Start the libcosim run of KHVClosedLoop.ssp (with the Python FMUs' first test, else as
+    test_ssp begins); test_ssp collects it. A run of other files starts neither it nor the build."""
     import subprocess
 
     out = tmp_path_factory.mktemp("libcosim") / "run.npz"

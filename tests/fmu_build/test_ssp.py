@@ -5,7 +5,8 @@ libcosim runs the SSP's default experiment from its start, communication step 1e
 has its largest |theta_hat - 2| of [50, 100] s before 60 s), with the checks of the
 master's run (test_cosim): |theta_hat - 2| < 1e-3 on [50, 60] s, |Gamma + 1.25|
 < 1e-3 on [25, 37] s, within 1e-3 of the native run; it runs in a child process
-(conftest.py) started as this module begins, next to its other tests.
+(conftest.py) started with the first test of the files that use the Python FMUs, next
+to them (or as this module begins).
 fmpy's Python loop costs about 0.1 ms a step here, so its run takes the SSP's start
 time and step but stops at FMPY_STOP: the paper's values are checked once per master
 (libcosim here, the project's master in test_cosim), and fmpy's run must match the
