@@ -85,7 +85,6 @@ def test_foreign_module_under_the_bundle_name_is_refused(fmu_dir, tmp_path):
     name = f"{pkg}.blocks.gain"
     impostor = tmp_path / "gain.py"
     impostor.write_text("# not the bundled code\n")
-    Fmu(fmu, "first").close()      # the bundle imported once, whichever tests ran before in this process
     saved = sys.modules.get(name)
     fake = types.ModuleType(name)
     fake.__file__ = str(impostor)
