@@ -119,6 +119,7 @@ def check_bundle(resources: str, package: str) -> dict:
     # (or replaced) under the bundle's name since, or a bundled file's content changed
     key, script = (str(resources), package, text), manifest.get("script")
     if key in _passed and _passed[key] == _modules(package, script) and _unchanged(resources, package, manifest):
+        _follow(resources, package)
         return manifest
     files = manifest["files"]
     for rel, digest in files.items():
@@ -157,7 +158,21 @@ def check_bundle(resources: str, package: str) -> dict:
                               f"which is not this FMU's bundled {package}/{rel}; refusing to run "
                               "other code (use a fresh process or rebuild the FMU)")
     _passed[key] = _modules(package, script)
+    _follow(resources, package)
     return manifest
+
+
+def _follow(resources: str, package: str) -> None:
+    """The bundle's packages imported from a folder that is gone (a master deleted the
+    extraction of an earlier instance, as fmpy does) import their remaining modules from this
+    instance's folder: the same files, as the check has just shown."""
+    for name, mod in list(sys.modules.items()):
+        if name != package and not name.startswith(package + "."):
+            continue
+        paths = getattr(mod, "__path__", None)
+        here = os.path.join(resources, *name.split("."))
+        if paths is not None and not any(os.path.isdir(p) for p in paths) and os.path.isdir(here):
+            mod.__path__ = [here]
 
 
 _cache_set = False

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 
 import json
+import os
 import shutil
 import sys
 import types
@@ -136,3 +137,25 @@ def test_a_check_passed_in_this_process_is_made_again_after_an_edit(fmu_dir, tmp
     assert f.stat().st_size == st.st_size and f.stat().st_mtime_ns == st.st_mtime_ns
     with pytest.raises(BundleError, match=f"bundled file {pkg}/blocks/static_map.py differs"):
         check_bundle(resources, pkg)
+
+
+def test_a_later_instance_imports_from_its_own_folder_when_the_first_is_gone(fmu_dir):
+    """The master deletes an instance's extraction when it closes (fmpy and this project's master
+    do); a module of the bundle imported only later, by another instance, comes from that one's
+    folder."""
+    fmu = fmu_dir / "DelayedQuadraticMap.fmu"
+    pkg = manifest(fmu)["package"]
+    first = Fmu(fmu, "first").init()
+    gone = first.unzip
+    first.f.close()                                  # removes its folder
+    lazy = f"{pkg}.blocks.engine.layout_key"         # imported when a model is built
+    saved = sys.modules.pop(lazy, None)
+    try:
+        second = Fmu(fmu, "second").init()           # builds its model: imports it again
+        assert not os.path.exists(gone)
+        where = sys.modules[lazy].__file__            # this instance's folder, or another one alive
+        assert os.path.isfile(where) and not where.startswith(gone)
+        second.f.close()
+    finally:
+        if saved is not None:
+            sys.modules[lazy] = saved
