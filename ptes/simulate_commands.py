@@ -8,7 +8,7 @@
     ptes sweep SCENARIO [--plant FILE.py:FUNC] | --diagram FILE.py:FUNC [--params FILE.py:CLASS]
                --vary NAME=SPEC [--vary ...] [--set NAME=VALUE]... [--samples N --seed S]
                [--t-end S] [--dt S] [--record-every S] [--band B] [--workers N | --dask ADDRESS]
-               [--backend c|numba|python] [--batch N] --out FILE.csv [--plot FILE.png] [--resume] [--quiet]
+               [--backend c|numba|python] [--batch N] [--vector-math] --out FILE.csv [--plot FILE.png] [--resume] [--quiet]
 
 The scenario names, their parameters and the --set help all come from the
 scenario registry and the parameter declarations (systems.params.declare); --plant and
@@ -113,7 +113,8 @@ def cmd_sweep(args) -> int:
         res = sweep(sc.name, args.vary, args.set, samples=args.samples, seed=args.seed,
                     t_end=args.t_end, dt=args.dt, record_every=args.record_every, band=args.band,
                     workers=args.workers, dask=args.dask, out=args.out, resume=args.resume,
-                    progress=bar, backend=args.backend, plot=args.plot, batch=args.batch)
+                    progress=bar, backend=args.backend, plot=args.plot, batch=args.batch,
+                    vector_math=args.vector_math)
     finally:
         if bar is not None:
             bar.close()
@@ -210,6 +211,9 @@ def register(sub) -> None:
     sw.add_argument("--backend", default=None, choices=BACKENDS, help="kernel, as in ptes simulate")
     sw.add_argument("--batch", type=int, default=None, metavar="N",
                     help="points advanced together in one C kernel (default 64; 1: one run at a time)")
+    sw.add_argument("--vector-math", action="store_true",
+                    help="opt-in: glibc's vector sin and cos in the batched kernels (x86-64 Linux, gcc): "
+                         "faster with a frequency per point, records within 1e-12, not bit-identical")
     sw.add_argument("--out", required=True, metavar="FILE.csv",
                     help="the table, a row appended as each run finishes ('-': stdout at the end)")
     sw.add_argument("--plot", default=None, metavar="FILE.png",

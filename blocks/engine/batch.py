@@ -21,11 +21,13 @@ import math
 import os
 import platform
 import subprocess
+import sys
 import warnings
 from functools import lru_cache
 
 import numpy as np
 
+from .backends import is_zig
 from .c_batch import N_LANE_STATUS, generate_batch_c
 from .divergence import DivergenceError, DivergenceWarning
 from .layout import N_IHEAD, N_IREC, T_CARRY_ON, T_NOW, Recording, recording_arrays
@@ -34,6 +36,8 @@ from .layout_key import layout_key
 #: flags of a batched kernel: it runs where it was built (never shipped in an FMU); the
 #: source carries the CPU's identity (native_target), so the cache key does too
 NATIVE = ["-O3", "-march=native", "-fno-trapping-math"]
+#: and with the opt-in vector math (c_batch.VECTOR_MATH), linked with glibc's libmvec
+VECTOR_FLAGS, VECTOR_LIBS = ["-fno-builtin-sin", "-fno-builtin-cos"], ["-lmvec"]
 _kernels: dict = {}
 _sources: dict = {}          # (batch key, lanes, uniform) -> the generated source, this process
 
@@ -123,21 +127,40 @@ def native_target() -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def batch_kernel(sims, lanes: int):
+def vector_math_unavailable() -> str | None:
+    """Why the opt-in vector math cannot be used here (None: it can): it needs glibc's libmvec
+    on x86-64 Linux and gcc, which vectorizes calls to functions declared ``simd``."""
+    import ctypes.util
+
+    from .c_compiler import compiler
+
+    if sys.platform != "linux" or platform.machine() not in ("x86_64", "AMD64"):
+        return f"it needs x86-64 Linux (this is {sys.platform} on {platform.machine()})"
+    cc, ident = compiler()
+    low = ident.lower()
+    if is_zig(cc) or "clang" in low or ("gcc" not in low and "free software foundation" not in low):
+        return f"it needs gcc (the C compiler found is {' '.join(cc)})"
+    if ctypes.util.find_library("mvec") is None:
+        return "it needs glibc's libmvec (libmvec.so), which this system lacks"
+    return None
+
+
+def batch_kernel(sims, lanes: int, vector_math: bool = False):
     """The compiled batched kernel for these simulators (one batch key), cached by its source."""
-    from .c_compiler import CKernel, build_library, source_key
+    from .c_compiler import build_library, source_key
 
     lay = sims[0].layout
     uniform = _uniform(sims, lay)
-    shape = (batch_key(sims[0]), lanes, tuple(sorted(uniform.items())))
+    shape = (batch_key(sims[0]), lanes, tuple(sorted(uniform.items())), bool(vector_math))
     source = _sources.get(shape)
     if source is None:
         source = _sources[shape] = (f"#define PTES_TARGET_{native_target()} 1\n"
                                     + generate_batch_c(lay, lanes, sims[0].F.size, uniform, sims[0].method,
-                                                     sims[0].I[N_IHEAD:lay.orec]))
+                                                     sims[0].I[N_IHEAD:lay.orec], vector_math))
     key = source_key(source)
     if key not in _kernels:
-        lib = build_library(source, NATIVE, "ptes_batch")
+        flags, libs = (NATIVE + VECTOR_FLAGS, VECTOR_LIBS) if vector_math else (NATIVE, [])
+        lib = build_library(source, flags, "ptes_batch", libs)
         _kernels[key] = _BatchLib(lib, source)
     return _kernels[key]
 
@@ -169,7 +192,8 @@ class _BatchLib:
 
 
 def simulate_batch(sims, t_end: float, record=None, every: int = 1, lanes: int | None = None,
-                   on_nonfinite: str = "raise", keep_state: bool = False, buffers: dict | None = None) -> list:
+                   on_nonfinite: str = "raise", keep_state: bool = False, buffers: dict | None = None,
+                   vector_math: bool = False) -> list:
     """Run every simulator to t_end in one batched kernel; [(Result, DivergenceError or None)].
 
     lanes: the kernel's lane count (default len(sims); more pads with copies of the first);
@@ -178,7 +202,10 @@ def simulate_batch(sims, t_end: float, record=None, every: int = 1, lanes: int |
     keep_state: copy each lane's delay buffers back into its simulator too (by default only
     the part of F before them: states, signals, parameters, time; a sweep needs no more).
     buffers: a dict that keeps the batch's arrays for the next batch of the same shape (a
-    sweep's batches reuse them instead of allocating and zeroing their pages again)."""
+    sweep's batches reuse them instead of allocating and zeroing their pages again).
+    vector_math: opt-in, glibc's vector sin and cos in the lane loops (``vector_math_unavailable``
+    says where not): faster where a lane's dither frequency is its own, and the records differ
+    from the single run's in the last bits (within 1e-12 over the scalar example, tested)."""
     sims = list(sims)
     if not sims:
         return []
@@ -202,7 +229,11 @@ def simulate_batch(sims, t_end: float, record=None, every: int = 1, lanes: int |
         raise BatchMemoryError(f"a batch of {lanes} lanes needs {need / 2**20:.0f} MiB "
                                f"({need / lanes / 2**20:.1f} MiB a lane); {have / 2**20:.0f} MiB are "
                                "available: use fewer lanes (--batch)")
-    kern = batch_kernel(sims, lanes)
+    if vector_math:
+        why = vector_math_unavailable()
+        if why is not None:
+            raise ValueError(f"vector_math = True: {why}; leave it off (libm's scalar sin and cos)")
+    kern = batch_kernel(sims, lanes, vector_math)
     plans = []
     for s in sims:
         recs, rows, explicit = _recordings(s, t_end, record, every)

@@ -74,11 +74,13 @@ def source_key(source: str) -> str:
     return hashlib.sha256("\n".join(line for line in lines if line).encode()).hexdigest()
 
 
-def build_library(source: str, extra_flags=(), name: str = "ptes_c") -> Path:
-    """Compile (or find in the cache) the shared library of ``source``; return its path."""
+def build_library(source: str, extra_flags=(), name: str = "ptes_c", libs=()) -> Path:
+    """Compile (or find in the cache) the shared library of ``source``, linked with ``libs``
+    (before libm) too; return its path."""
     cc, ident = compiler()
     flags = CFLAGS + (["-mcpu=baseline"] if is_zig(cc) else []) + WARN + list(extra_flags)
-    key = hashlib.sha256("\0".join([source_key(source), ident, " ".join(flags), C_ABI]).encode()).hexdigest()[:24]
+    key = hashlib.sha256("\0".join([source_key(source), ident, " ".join(flags + list(libs)), C_ABI]).encode()
+                         ).hexdigest()[:24]
     folder = cache_dir()
     folder.mkdir(parents=True, exist_ok=True)
     lib = folder / f"{name}_{key}.so"
@@ -89,7 +91,7 @@ def build_library(source: str, extra_flags=(), name: str = "ptes_c") -> Path:
         fh.write(source)
     tmp = src[:-2] + ".so.tmp"
     try:
-        res = subprocess.run([*cc, *flags, "-o", tmp, src, "-lm"], capture_output=True, text=True)
+        res = subprocess.run([*cc, *flags, "-o", tmp, src, *libs, "-lm"], capture_output=True, text=True)
         if res.returncode != 0:
             raise CCompilerError(f"{' '.join(cc)} failed on the generated source {src}:\n{res.stderr[-4000:]}")
         os.replace(tmp, lib)

@@ -191,14 +191,17 @@ def _as_list(items) -> list:
 def sweep(scenario: str, vary, set=(), samples: int | None = None, seed: int | None = None,
           t_end: float | None = None, dt: float | None = None, record_every: float | None = None,
           band: float = 1e-2, workers: int | None = None, dask=None, out=None, resume: bool = False,
-          progress=None, backend: str | None = None, plot=None, batch: int | None = None) -> SweepResult:
+          progress=None, backend: str | None = None, plot=None, batch: int | None = None,
+          vector_math: bool = False) -> SweepResult:
     """Run the sweep and return its table (see the module docstring).
 
     vary: ["NAME=SPEC", ...] (or {NAME: SPEC}); set: ["NAME=VALUE", ...] (or a dict of
     strings) fixed for every run; workers: local processes (default: all cores; 1: this
     process); dask: a scheduler address or a distributed.Client instead; progress(done, total);
     plot: a PNG written at the end (checked to be plottable before any run); batch: the lanes
-    of a batched C kernel (default sweep_batch.DEFAULT_BATCH; 1: one run at a time)."""
+    of a batched C kernel (default sweep_batch.DEFAULT_BATCH; 1: one run at a time);
+    vector_math: opt-in, glibc's vector sin and cos in the batched kernels (records within
+    1e-12 of the single runs', not bit-identical; blocks.engine.batch.simulate_batch)."""
     wall = time.perf_counter()
     backend = resolve_backend(backend)      # None: C where a compiler is found, else numba
     sc = sweep_scenario(scenario)
@@ -216,6 +219,15 @@ def sweep(scenario: str, vary, set=(), samples: int | None = None, seed: int | N
     if int(workers) != workers or workers < 1:
         raise ValueError(f"--workers {workers!r} must be an integer >= 1")
     batch = check_batch(DEFAULT_BATCH if batch is None else batch)
+    if vector_math:
+        from blocks.engine.batch import vector_math_unavailable
+
+        if batch == 1 or backend != "c":
+            raise ValueError(f"--vector-math is for the batched C kernels: not with --batch {batch} "
+                             f"and --backend {backend}")
+        why = vector_math_unavailable()
+        if why is not None:
+            raise ValueError(f"--vector-math: {why}; leave it off (libm's scalar sin and cos)")
     if resume and (out is None or str(out) == "-"):
         raise ValueError("--resume needs --out FILE.csv (the file of the sweep to go on with)")
     kinds = {d.name: d.kind for d in sc.parameters()}
@@ -252,7 +264,7 @@ def sweep(scenario: str, vary, set=(), samples: int | None = None, seed: int | N
             writer = csv.writer(fh, lineterminator="\n")
         if progress is not None:
             progress(len(done), total)
-        execute(jobs, on_row, int(workers), client, partial(batch_tasks, batch=batch))
+        execute(jobs, on_row, int(workers), client, partial(batch_tasks, batch=batch, vector_math=bool(vector_math)))
     finally:
         release_buffers()             # those of the batches run in this process (workers = 1)
         if fh is not None:
@@ -270,7 +282,7 @@ def sweep(scenario: str, vary, set=(), samples: int | None = None, seed: int | N
                      f"(t_end = {t_end:g} s{fixed}; backend {backend})",
             "units": _units(sc, plan),
             "scenario": sc.name, "plan": plan, "t_end": t_end, "band": float(band),
-            "backend": backend, "batch": batch, "resumed": len(done), "wall_s": time.perf_counter() - wall}
+            "backend": backend, "batch": batch, "vector_math": bool(vector_math), "resumed": len(done), "wall_s": time.perf_counter() - wall}
     res = SweepResult(np.array(order, dtype=float), cols, meta)
     if stream:
         res.to_csv(out)                              # in run order

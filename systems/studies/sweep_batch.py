@@ -99,7 +99,7 @@ def chunks(jobs, size: int) -> list:
     return [jobs[k:k + size] for k in range(0, len(jobs), size)]
 
 
-def tasks(jobs, workers: int, batch: int = DEFAULT_BATCH) -> tuple:
+def tasks(jobs, workers: int, batch: int = DEFAULT_BATCH, vector_math: bool = False) -> tuple:
     """(function, [list of jobs]) of a sweep's tasks: a batch each (run_batch), the jobs shared
     among the workers (two tasks or more a worker, while a task keeps >= 1 point: the last
     tasks do not wait on one worker); one point each for --batch 1 or a backend other than C."""
@@ -107,11 +107,12 @@ def tasks(jobs, workers: int, batch: int = DEFAULT_BATCH) -> tuple:
     if batch <= 1 or any(job.backend != "c" for job in jobs):
         return one_point_tasks(jobs, workers)
     size = max(1, min(batch, math.ceil(len(jobs) / (2 * max(workers, 1)))))   # >= 2 tasks a worker
-    return partial(run_batch, lanes=batch), chunks(jobs, size)
+    return partial(run_batch, lanes=batch, vector_math=vector_math), chunks(jobs, size)
 
 
-def run_batch(jobs, lanes: int = DEFAULT_BATCH) -> list:
-    """The rows of ``jobs`` (one each, in no particular order), run in batches of lanes."""
+def run_batch(jobs, lanes: int = DEFAULT_BATCH, vector_math: bool = False) -> list:
+    """The rows of ``jobs`` (one each, in no particular order), run in batches of lanes
+    (``vector_math``: simulate_batch's)."""
     from blocks.engine.batch import group, simulate_batch
     from systems.studies.guards import NumericalGuardWarning
 
@@ -135,7 +136,7 @@ def run_batch(jobs, lanes: int = DEFAULT_BATCH) -> list:
                     out = [_single(part[0][1], job0.t_end, every)]
                 else:
                     out = simulate_batch([r[1] for r in part], job0.t_end, RECORD, every, lanes=n,
-                                         on_nonfinite="raise", buffers=_BUFFERS)
+                                         on_nonfinite="raise", buffers=_BUFFERS, vector_math=vector_math)
             wall = (time.perf_counter() - wall) / len(part)
             for (job, sim, p, _e), (res, err) in zip(part, out):
                 rows.append(_row(job, sim, p, res, err, wall))

@@ -46,3 +46,23 @@ def test_without_dask_a_resumed_file_is_left_as_it_was(tmp_path, capsys, monkeyp
     assert out.read_bytes() == header + first
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.csv"]
     _assert_message(capsys)
+
+
+@pytest.mark.parametrize("extra, says", [(["--batch", "1"], "--vector-math is for the batched C kernels: not with --batch 1"),
+                                         (["--backend", "numba"], "and --backend numba")])
+def test_vector_math_without_a_batched_c_kernel_is_refused(tmp_path, capsys, extra, says):
+    out = tmp_path / "a.csv"
+    assert cli.main(SWEEP + ["--vector-math", "--out", str(out)] + extra) == 2
+    err = capsys.readouterr().err
+    assert says in err and "Traceback" not in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_vector_math_where_it_is_unavailable_says_why(tmp_path, capsys, monkeypatch):
+    from blocks.engine import batch
+
+    monkeypatch.setattr(batch, "vector_math_unavailable", lambda: "it needs glibc's libmvec (test)")
+    assert cli.main(SWEEP + ["--vector-math", "--out", str(tmp_path / "a.csv")]) == 2
+    err = capsys.readouterr().err
+    assert "--vector-math: it needs glibc's libmvec (test); leave it off" in err, err
+    assert list(tmp_path.iterdir()) == []

@@ -9,6 +9,7 @@ import pytest
 
 from blocks import Simulator
 from blocks.engine import batch
+from blocks.engine.c_batch import generate_batch_c
 from blocks.engine.backends import c_compiler_command
 from blocks.engine.divergence import DivergenceError
 
@@ -108,3 +109,33 @@ def test_bad_batches_are_refused(monkeypatch):
     with pytest.raises(batch.BatchMemoryError, match=r"a batch of 64 lanes needs \d+ MiB .* MiB a lane"):
         batch.simulate_batch([a], 100.0, RECORD, EVERY, lanes=64)
     assert math.isfinite(a.t) and a.t == 0.0                   # refused before anything ran
+
+
+def test_vector_math_is_opt_in_and_within_1e_12_of_the_single_runs(monkeypatch):
+    why = batch.vector_math_unavailable()
+    if why is not None:
+        pytest.skip(f"vector math: {why}")
+    # the paper's scalar example (it converges: a run that does not amplifies the last bits)
+    sc = _scalar()
+    points = [dict(a=0.3 + 0.1 * k, omega=900.0 + 50.0 * k, theta0=-6.0 + 0.5 * k) for k in range(4)]
+    t_end = 20.0
+
+    def sims(pts):
+        return [Simulator(sc.build(p), p.check_dt(sc.dt), backend="c")
+                for p in (sc.make_params(**o) for o in pts)]
+
+    lanes = sims(points)
+    out = batch.simulate_batch(lanes, t_end, record=RECORD, every=EVERY, vector_math=True)
+    assert "__simd__" in batch.batch_kernel(lanes, 4, True).source
+    assert "__simd__" not in generate_batch_c(lanes[0].layout, 4, lanes[0].F.size)
+    worst, differs = 0.0, 0
+    for o, (res, err) in zip(points, out):
+        ref = sims([o])[0].simulate(t_end, record=RECORD, every=EVERY)
+        assert err is None and np.array_equal(res.t, ref.t)
+        for c in RECORD:
+            worst = max(worst, float(np.max(np.abs(res[c] - ref[c]))))
+            differs += res[c].tobytes() != ref[c].tobytes()
+    assert 0.0 < worst <= 1e-12 and differs > 0        # used, and within the documented bound
+    monkeypatch.setattr(batch, "vector_math_unavailable", lambda: "it needs glibc's libmvec (test)")
+    with pytest.raises(ValueError, match="vector_math = True: it needs glibc's libmvec"):
+        batch.simulate_batch(sims(points[:2]), 1.0, record=RECORD, every=EVERY, vector_math=True)
