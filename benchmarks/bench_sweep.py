@@ -14,9 +14,9 @@ built before any timing):
 With --batches 1,4,16,64,256: runs/s per core (sweep(workers=1), one process) of the
 batched C kernel at each batch size against --batch 1 in the same run, for the scalar
 example (theta0 and a varied, omega shared; then omega varied per lane too) and the
-multivariable one (a and y_star; then omega per lane), over --t-end (default 10 s here); each
-of --rounds rounds times --batch 1 and then every size, and the best rate of each is kept
-(a noisy machine slows some runs, never speeds one up).
+multivariable one (a and y_star; then omega per lane, also with --vector-math), over --t-end
+(default 10 s here); each of --rounds rounds times --batch 1 and then every size, and the
+best rate of each is kept (a noisy machine slows some runs, never speeds one up).
 
 Prints runs/s; busy: the time the workers spent in runs over workers x wall time (1: the
 sweep machinery costs nothing between runs; below 1 on a loaded machine the workers
@@ -114,10 +114,13 @@ def main(argv=None):
 
 # T_star sets the delays' lengths, hence the rings' sizes: points of different T_star never
 # share a batch, so the multivariable cases vary y_star (the map's value at its optimum)
-CASES = (("scalar", "omega shared", ["theta0=-6:-4", "a=0.3:0.7"]),
-         ("scalar", "omega per lane", ["theta0=-6:-4", "a=0.3:0.7", "omega=900:1100"]),
-         ("multivar", "omega shared", ["a=0.3:0.7", "y_star=0.5:1.5"]),
-         ("multivar", "omega per lane", ["a=0.3:0.7", "y_star=0.5:1.5", "omega=8:12"]))
+# the last of each example: omega per lane with the opt-in vector math (where available)
+CASES = (("scalar", "omega shared", ["theta0=-6:-4", "a=0.3:0.7"], False),
+         ("scalar", "omega per lane", ["theta0=-6:-4", "a=0.3:0.7", "omega=900:1100"], False),
+         ("scalar", "+ vector math", ["theta0=-6:-4", "a=0.3:0.7", "omega=900:1100"], True),
+         ("multivar", "omega shared", ["a=0.3:0.7", "y_star=0.5:1.5"], False),
+         ("multivar", "omega per lane", ["a=0.3:0.7", "y_star=0.5:1.5", "omega=8:12"], False),
+         ("multivar", "+ vector math", ["a=0.3:0.7", "y_star=0.5:1.5", "omega=8:12"], True))
 
 
 def batch_table(args) -> None:
@@ -130,9 +133,16 @@ def batch_table(args) -> None:
     t_end = 10.0 if args.t_end is None else args.t_end
     print(f"batched kernels: runs/s per core, t_end = {t_end:g} s (dt = 1e-4), {os.cpu_count()} cores, "
           f"load {os.getloadavg()[0]:.2f}")
-    for scenario, label, vary in [c for c in CASES if not args.cases or c[0] in args.cases.split(",")]:
+    from blocks.engine.batch import vector_math_unavailable
+
+    for scenario, label, vary, vm in [c for c in CASES if not args.cases or c[0] in args.cases.split(",")]:
+        if vm and vector_math_unavailable():
+            print(f"  {scenario:8s} {label:14s} not here: {vector_math_unavailable()}")
+            continue
+
         def rate(batch, n):
-            kw = dict(samples=n, seed=0, t_end=t_end, backend="c", workers=1, batch=batch)
+            kw = dict(samples=n, seed=0, t_end=t_end, backend="c", workers=1, batch=batch,
+                      vector_math=vm and batch > 1)
             sweep(scenario, vary, **dict(kw, t_end=1e-3))       # the same points: kernels built
             t = time.perf_counter()
             sweep(scenario, vary, **kw)
