@@ -1,6 +1,7 @@
 """Shared test fixtures (keep small)."""
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -73,6 +74,13 @@ def tank_class():
 _ONE_WORKER = ("fmu_build", "reliability")
 #: the session fixture that builds the Python FMUs of tests/fmu_build (with their references)
 _PYTHON_FMUS = "fmu_dir"
+#: files whose tests share no fixture and each compile their own kernels (numba: 10-50 s a
+#: scenario): each test is a group of its own, so that both workers share them
+_EACH_TEST = ("blocks/engine/test_c_backend.py",)
+#: the groups that take longest (measured: minutes, or a minute for tests/package), started first
+#: in this order; then the groups of _EACH_TEST; then the others, the most tests first
+_LONGEST = ("fmu_build", "fmu_build/no-python-fmus", "reliability", "package/test_package.py",
+            "systems/test_phase_grid.py", "test_docs.py")
 
 
 @lru_cache(maxsize=None)
@@ -80,14 +88,24 @@ def _text(path) -> str:
     return path.read_text(encoding="utf-8")
 
 
+def pytest_configure(config):
+    """Under ``--dist loadgroup`` xdist hands out the groups in collection order (see
+    pytest_collection_modifyitems), not sorted by their number of tests."""
+    if getattr(config.option, "dist", "no") == "loadgroup":
+        config.option.loadscopereorder = False
+
+
 def pytest_collection_modifyitems(config, items):
     """Each test joins an xdist group: its folder for the FMU folders (their FMUs are built once),
-    else its file (module fixtures are computed once). tests/fmu_build/ is two groups: the files
-    that use its Python FMUs, and the others (C FMUs and own builds only), so that each worker
-    builds only the FMUs its group needs. Without xdist the marks do nothing."""
+    else its file (module fixtures are computed once), or itself in the files of _EACH_TEST.
+    tests/fmu_build/ is two groups: the files that use its Python FMUs, and the others (C FMUs and
+    own builds only), so that each worker builds only the FMUs its group needs. In an xdist worker
+    the groups are put in the order the workers get them: the longest first, so that no long one
+    is left for the end. Without xdist the marks do nothing and the tests stay in file order."""
     root = config.rootpath / "tests"
     python_files = {item.path for item in items if _PYTHON_FMUS in getattr(item, "fixturenames", ())
                     or f'"{_PYTHON_FMUS}"' in _text(item.path)}     # request.getfixturevalue("fmu_dir")
+    groups = {}
     for item in items:
         try:
             rel = item.path.relative_to(root)
@@ -96,4 +114,19 @@ def pytest_collection_modifyitems(config, items):
         group = rel.parts[0] if rel.parts[0] in _ONE_WORKER else rel.as_posix()
         if group == "fmu_build" and item.path not in python_files:
             group = "fmu_build/no-python-fmus"
+        if group in _EACH_TEST:
+            group = f"{group}::{item.name}"
         item.add_marker(pytest.mark.xdist_group(group))
+        groups[item] = group
+    if hasattr(config, "workerinput"):
+        size = Counter(groups.values())
+
+        def rank(group):
+            if group in _LONGEST:
+                return (0, _LONGEST.index(group))
+            if group.split("::")[0] in _EACH_TEST:
+                return (1, 0)
+            return (2, -size[group])
+
+        order = {item: (rank(groups[item]) if item in groups else (3, 0), k) for k, item in enumerate(items)}
+        items.sort(key=order.__getitem__)
