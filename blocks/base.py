@@ -208,10 +208,27 @@ def check_signatures(path: str, blk: Block) -> None:
     output(t, x, p, <inputs>, <outputs>, <extra_funcs>), derivative(t, x, p, <inputs>, dx),
     project(x, p). Raises ValueError naming the block, the function and the port.
     """
+    ins, outs = list(blk.inputs), list(blk.outputs)
+    try:        # a sweep builds the same diagram per point: blocks already checked pass at once
+        key = (type(blk), blk.output_fn, blk.derivative_fn, blk.project_fn, len(blk.extra_funcs),
+               tuple(ins), tuple(outs))
+        hash(key)
+    except TypeError:
+        key = None
+    if key is not None and key in _signatures_ok:
+        return
+    _check_signatures(path, blk, ins, outs)
+    if key is not None and len(_signatures_ok) < 4096:
+        _signatures_ok.add(key)
+
+
+_signatures_ok: set = set()
+
+
+def _check_signatures(path: str, blk: Block, ins: list, outs: list) -> None:
     from .flat import DiagramError
 
     name = f"{type(blk).__name__} {path!r}"
-    ins, outs = list(blk.inputs), list(blk.outputs)
     expected = []
     if blk.output_fn is not None:
         extras = [f"<function {i + 1}>" for i in range(len(blk.extra_funcs))]
