@@ -36,6 +36,10 @@ from .layout_key import layout_key
 #: flags of a batched kernel: it runs where it was built (never shipped in an FMU); the
 #: source carries the CPU's identity (native_target), so the cache key does too
 NATIVE = ["-O3", "-march=native", "-fno-trapping-math"]
+if platform.machine() in ("x86_64", "AMD64"):
+    # where the CPU has AVX-512, its full width (gcc's default is 256 bits): the lane loops are
+    # 4-5 % faster here; elementwise, so the same bits; no effect on a CPU without it
+    NATIVE.append("-mprefer-vector-width=512")
 #: and with the opt-in vector math (c_batch.VECTOR_MATH), linked with glibc's libmvec
 VECTOR_FLAGS, VECTOR_LIBS = ["-fno-builtin-sin", "-fno-builtin-cos"], ["-lmvec"]
 _kernels: dict = {}
