@@ -9,8 +9,8 @@ is the settle time in s (theta_hat stays within the band of theta* from then to 
 `-` (finished but not settled), `C` (the Gamma guard acted), `D` (diverged), and, with
 the averaged system's verdict for the same point, a trailing `*` where the averaged system
 ends within the band and the real loop does not settle; then the recipe runs of the page's
-section 4 as one table. 324 sweep runs of 1-2 s of CPU each (C backend): 14 min of wall time with
-2 workers on a shared 2-core machine.
+section 4 as one table. 324 sweep runs (C backend, batched kernels): about 45 s of wall time
+with 2 workers on the 2-core machine (`--batch 1`: about three times as long).
 """
 from __future__ import annotations
 
