@@ -131,6 +131,7 @@ def native_target() -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+@lru_cache(maxsize=None)
 def vector_math_unavailable() -> str | None:
     """Why the opt-in vector math cannot be used here (None: it can): it needs glibc's libmvec
     on x86-64 Linux and gcc, which vectorizes calls to functions declared ``simd``."""
