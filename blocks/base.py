@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import inspect
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Callable
 
 import numpy as np
@@ -190,16 +189,7 @@ def check_finite(name: str, value) -> np.ndarray:
 
 
 def _arg_names(fn) -> list:
-    try:
-        return list(_cached_arg_names(fn))
-    except TypeError:                     # an unhashable callable
-        return [p.name for p in inspect.signature(fn).parameters.values()]
-
-
-@lru_cache(maxsize=4096)
-def _cached_arg_names(fn) -> tuple:
-    """The parameter names of a block function (a sweep builds the same diagram per point)."""
-    return tuple(p.name for p in inspect.signature(fn).parameters.values())
+    return [p.name for p in inspect.signature(fn).parameters.values()]
 
 
 def check_signatures(path: str, blk: Block) -> None:
