@@ -125,11 +125,12 @@ class TransportDelay(Block):
                          lambda dt: delay_capacity(tau, dt))
 
     def history_samples(self, times: np.ndarray, dt: float):
-        """Values and derivatives of the history at ``times``, shape (N, width)."""
+        """Values and derivatives of the history at ``times``, shape (N, width) (of a constant
+        history: read-only views of one row, which take no memory)."""
         w = self.width
         if not callable(self.history):
             val = np.broadcast_to(np.ravel(np.asarray(self.history, dtype=float)), (len(times), w))
-            return np.array(val), np.zeros((len(times), w))
+            return val, np.broadcast_to(0.0, (len(times), w))
         f = self._vectorised(self.history, w)
         vals = f(times)
         if self.history_derivative is not None:

@@ -7,8 +7,11 @@ Each lane's records are those of ``sim.simulate(t_end, record, every)`` bit for 
 whose state goes non-finite stops as that call stops (its DivergenceError: the same time,
 block, state and value, ``.result`` the records up to then) while the other lanes go on.
 After the run every simulator holds its lane's final states, signals and time (``sim.F``
-before the delay buffers, ``sim.I``; all of F with keep_state=True), as after its own
-simulate, except that a stopped lane's F is its column's at t_end (on NaN).
+before the delay buffers, ``sim.I``), as after its own simulate, except that a stopped lane's
+F is its column's at t_end (on NaN). With keep_state=True it gets its delay buffers too and
+runs on; otherwise it refuses to run (its buffers stayed in the batch) until reset().
+A simulator made with ``batch_lane=True`` (a sweep's points) keeps its delay histories apart
+from F, and the batch writes them straight into its column (a constant history as a row).
 
 The simulators must share a batch key (``batch_key``: the layout's key and the sizes of
 their arrays); ``group`` sorts a list of them into such groups. Memory: ``lane_bytes``;
@@ -222,6 +225,9 @@ def simulate_batch(sims, t_end: float, record=None, every: int = 1, lanes: int |
     keys = {batch_key(s) for s in sims}
     if len(keys) != 1:
         raise ValueError(f"simulate_batch: the simulators have {len(keys)} structures; group them (batch.group)")
+    for k, s in enumerate(sims):
+        if s.not_runnable is not None and s.lane_histories is None:
+            raise ValueError(f"simulator {k} cannot run: {s.not_runnable}; reset() it")
     t_end, every = float(t_end), int(every)
     if every < 1:
         raise ValueError(f"every = {every!r} must be an integer >= 1")
@@ -248,7 +254,7 @@ def simulate_batch(sims, t_end: float, record=None, every: int = 1, lanes: int |
     nF = sims[0].F.size
     buffers = {} if buffers is None else buffers
     F = _buffer(buffers, "F", (nF + N_LANE_STATUS, lanes), np.float64)
-    kern.columns(F, [s.F for s in sims] + [sims[0].F] * pad)
+    _lane_columns(kern, F, sims + [sims[0]] * pad)
     F[nF] = np.nan
     F[nF + 1:] = 0.0
     F[sims[0].layout.otf + T_CARRY_ON] = 0.0     # every lane stops at a non-finite state
@@ -256,12 +262,17 @@ def simulate_batch(sims, t_end: float, record=None, every: int = 1, lanes: int |
     np.stack([p[3] for p in plans] + [plans[0][3]] * pad, axis=1, out=I)
     REC = _buffer(buffers, "REC", (plans[0][4].size, lanes), np.float64)
     REC[:] = 0.0                                 # recording_arrays' REC: zeros
+    if any(s.lane_histories is not None for s in sims):   # the lanes' signals, from their histories
+        kern.lib.ptes_batch_outputs(sims[0].t, F.ctypes.data, I.ctypes.data)
     kern.run(F, I, REC, t_end)
     out = []
     head = s.layout.odb if not keep_state else nF
     for k, s in enumerate(sims):
         recs, rows, explicit = plans[k][:3]
         s.F[:head] = F[:head, k]
+        s.lane_histories = None
+        s.not_runnable = None if keep_state else \
+            "its delay buffers stayed in the batch (simulate_batch with keep_state=False)"
         s.I, s.REC = I[:, k].copy(), REC[:, k].copy()       # copies: the buffers are reused
         t_stop = F[nF, k]
         if t_stop == t_stop:                 # stopped: its rows before t_stop, as its own run
@@ -294,6 +305,35 @@ def _buffer(buffers: dict, name: str, shape: tuple, dtype) -> np.ndarray:
         skip = (-raw.ctypes.data % ALIGN) // raw.itemsize
         got = buffers[name] = raw[skip:skip + size].reshape(shape)
     return got
+
+
+def _lane_columns(kern, F, sims) -> None:
+    """F[:n, k] = the F of sims[k] (n: its size); a batch lane's delay buffers are its
+    histories, with zeros between them (each ring's slot 0, which the first step commits)."""
+    lay, nF = sims[0].layout, sims[0].F.size
+    lanes = [s.lane_histories for s in sims]
+    entries = next((h for h in lanes if h is not None), None)
+    if entries is None:
+        kern.columns(F[:nF], [s.F for s in sims])
+        return
+    kern.columns(F[:lay.odb], [s.F[:lay.odb] for s in sims])
+    at = lay.odb
+    for j, (start, values) in enumerate([*entries, (nF, np.empty((0, 1)))]):
+        end = start + values.size
+        if all(h is not None for h in lanes):
+            F[at:start] = 0.0
+            mine = [h[j][1] for h in lanes] if values.size else []
+            if mine and all(v.strides[0] == 0 for v in mine):     # constant histories: a row each
+                F[start:end].reshape(values.shape + (F.shape[1],))[...] = np.stack([v[0] for v in mine], axis=1)
+            elif mine:
+                kern.columns(F[start:end], [np.ascontiguousarray(v).ravel() for v in mine])
+        else:                                  # with simulators that are not lanes: their F
+            for a, b, pick in ((at, start, None), (start, end, j)):
+                if b > a:
+                    kern.columns(F[a:b], [s.F[a:b] if h is None else np.zeros(b - a) if pick is None
+                                          else np.ascontiguousarray(h[pick][1]).ravel()
+                                          for s, h in zip(sims, lanes)])
+        at = end
 
 
 def _drop_rows_from(sim, recs, t_stop):

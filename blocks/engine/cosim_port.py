@@ -33,6 +33,7 @@ class SimulatorInput:
     def __init__(self, sim, name):
         from .layout import T_NOW, T_REF
 
+        sim.check_runnable()
         lay = sim.layout
         names = [name] if isinstance(name, str) else list(name)
         for nm in names:

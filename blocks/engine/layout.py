@@ -207,10 +207,14 @@ def _rings(lay: Layout, t0: float, dt: float) -> list:
     for d, path in enumerate(lay.delays):
         line = lay.lines[path]
         groups.setdefault((tuple(lay.slots[path].ins[0]), line.width, line.read, line.commit), []).append(d)
-    rings = []
+    rings, grids = [], {}
     for members in groups.values():
         cap = max(caps[d] for d in members)
-        times = t0 + np.arange(-(cap - 1), 0) * dt
+        times = grids.get(cap)
+        if times is None:                 # t0 + k dt, k = 1 - cap .. -1 (in place: no temporaries)
+            times = grids[cap] = np.arange(-(cap - 1), 0, dtype=float)
+            times *= dt
+            times += t0
         mine: list = []
         for d in members:
             line = lay.lines[lay.delays[d]]
@@ -226,8 +230,13 @@ def _rings(lay: Layout, t0: float, dt: float) -> list:
     return rings
 
 
-def initial_arrays(lay: Layout, t0: float, dt: float):
-    """Fresh (F, I) with initial states, parameters and delay histories."""
+def initial_arrays(lay: Layout, t0: float, dt: float, histories: bool = True):
+    """Fresh (F, I) with initial states, parameters and delay histories.
+
+    histories=False: (F, I, entries) with F's delay buffers left at zero and the histories as
+    ``entries``, [(offset in F, values (n, width), F[offset:offset + n * width] in order)]
+    (``fill_histories`` writes them there, a batch into its lane's column; a constant
+    history's values are a broadcast row)."""
     rings = _rings(lay, t0, dt)
     ndb = sum(2 * cap * w for cap, w, _h, _d in rings)
     F = np.zeros(lay.odb + ndb)
@@ -240,16 +249,24 @@ def initial_arrays(lay: Layout, t0: float, dt: float):
     F[lay.otf + T_ZERO] = t0
     F[lay.otf + T_DT] = dt
     F[lay.otf + T_REF] = t0
-    off = 0
+    entries, off = [], 0
     for cap, w, (vals, ders), readers in rings:
         for d in readers:
             I[N_IHEAD + 2 * d] = off
             I[N_IHEAD + 2 * d + 1] = cap
         base = lay.odb + off          # sample k < 0 in ring slot k % cap = k + cap: slots 1..cap-1
-        F[base + w: base + cap * w] = vals.ravel()
-        F[base + cap * w + w: base + 2 * cap * w] = ders.ravel()
+        entries += [(base + w, vals), (base + cap * w + w, ders)]
         off += 2 * cap * w
+    if not histories:
+        return F, I, entries
+    fill_histories(F, entries)
     return F, I
+
+
+def fill_histories(F: np.ndarray, entries: list) -> None:
+    """Write the delay histories (initial_arrays' entries) into F."""
+    for start, values in entries:
+        F[start: start + values.size].reshape(values.shape)[...] = values
 
 
 def recording_arrays(lay: Layout, I: np.ndarray, recordings: list, rows: list):

@@ -35,10 +35,16 @@ from .layout import (I_KG, I_NEXT, N_IREC, T_FRAC, T_NOW, Recording, build_layou
 
 class Simulator:
     def __init__(self, diagram: Diagram, dt: float, method: str = "rk4",
-                 compiled: bool = True, t0: float = 0.0, backend: str | None = None):
+                 compiled: bool = True, t0: float = 0.0, backend: str | None = None,
+                 batch_lane: bool = False):
         """backend: "c" (generated C, see c_codegen), "numba" or "python" (interpreted);
         None (default): "c" where a C compiler is found, else "numba" (blocks.engine.backends);
-        ``compiled=False`` without a backend means "python"."""
+        ``compiled=False`` without a backend means "python".
+
+        batch_lane: a lane of ``blocks.engine.batch.simulate_batch``, which writes its delay
+        histories (``lane_histories``) straight into the lane's column of the batch: F's delay
+        buffers stay untouched zeros (a sweep's point writes and copies megabytes less), and
+        the simulator runs only in a batch until one with keep_state=True gives them back."""
         if not isinstance(diagram, Diagram):
             raise TypeError(f"Simulator needs a Diagram, got {type(diagram).__name__}")
         dt = float(dt)
@@ -64,16 +70,30 @@ class Simulator:
         self._kernel = self.module.kernel
         self._outputs = self.module.evaluate_outputs
         self._guards = FirstEvents(self)
+        self.batch_lane = bool(batch_lane)
         self.reset()
 
     # --- state ------------------------------------------------------------------
     def reset(self):
         """Initial states, parameters and delay histories; time back to t0."""
-        self.F, I0 = initial_arrays(self.layout, self.t0, self.dt)
+        if self.batch_lane:
+            self.F, I0, self.lane_histories = initial_arrays(self.layout, self.t0, self.dt, histories=False)
+            self.not_runnable = ("it is a batch lane (batch_lane=True): its delay histories are "
+                                 "written only into a batch (blocks.engine.batch.simulate_batch)")
+        else:
+            self.F, I0 = initial_arrays(self.layout, self.t0, self.dt)
+            self.lane_histories = self.not_runnable = None
         self.I, self.REC = recording_arrays(self.layout, I0, [], [])
         self._recs: list = []
         self._guards.reset()
-        self._outputs(self.t0, self.F, self.I)
+        if not self.batch_lane:           # a batch evaluates its lanes' outputs (their delays)
+            self._outputs(self.t0, self.F, self.I)
+
+    def check_runnable(self) -> None:
+        """RuntimeError where F lacks the delay buffers to run this simulator on its own."""
+        if self.not_runnable is not None:
+            raise RuntimeError(f"this Simulator cannot run on its own: {self.not_runnable}; "
+                               "reset() it, or make it with batch_lane=False")
 
     @property
     def t(self) -> float:
@@ -81,6 +101,7 @@ class Simulator:
 
     def get_state(self) -> tuple:
         """A copy of the complete simulation state (states, delay buffers, time, inputs)."""
+        self.check_runnable()
         return (self.F.copy(), self.I.copy())
 
     def set_state(self, state: tuple):
@@ -100,6 +121,7 @@ class Simulator:
         self.I = np.array(I[:head + 1], dtype=np.int64)
         self.I[head] = 0          # no recorders until the next simulate
         self.REC = np.zeros(1)
+        self.lane_histories = self.not_runnable = None      # a complete state
         self._guards.reset()
 
     # --- parameters and states by name -----------------------------------------
@@ -132,6 +154,7 @@ class Simulator:
         Everything is checked before anything is written: a rejected call leaves
         the state exactly as it was.
         """
+        self.check_runnable()
         lay = self.layout
         rows = [self._input_rows(name, np.ravel(np.asarray(val, dtype=float)), None)
                 for name, val in (values or {}).items()]
@@ -169,6 +192,7 @@ class Simulator:
         A state that goes non-finite stops the step there: DivergenceError ('raise'),
         a DivergenceWarning and the outputs at that time ('warn'), or no check ('ignore').
         """
+        self.check_runnable()
         set_check(self.layout, self.F, on_nonfinite)
         h = float(h)
         if not (math.isfinite(h) and h > 0):
@@ -188,6 +212,7 @@ class Simulator:
         return self.outputs()
 
     def outputs(self) -> dict:
+        self.check_runnable()
         lay, F = self.layout, self.F
         out = {}
         for name, (off, n) in lay.out.items():
@@ -208,6 +233,7 @@ class Simulator:
         the error); 'ignore' does not check (the run goes on to t_end).
         """
         checked_mode(on_nonfinite)
+        self.check_runnable()
         t_end = float(t_end)
         if not math.isfinite(t_end) or t_end < self.t:
             raise ValueError(f"t_end = {t_end!r} must be finite and >= the current time {self.t!r}")

@@ -50,7 +50,7 @@ def _prepared(job: Job):
         p = sc.make_params(**job.overrides)
         dt = p.check_dt(sc.dt if job.dt is None else job.dt)
         every = decimation(sc.record_every if job.record_every is None else job.record_every, dt)
-        return Simulator(sc.build(p), dt, backend="c"), p, every
+        return Simulator(sc.build(p), dt, backend="c", batch_lane=True), p, every
     except Exception as exc:
         return failed_row(job.index, *sweep_status.of_error(exc))
 
@@ -71,6 +71,8 @@ def _row(job, sim, p, res, err, wall):
 def _single(sim, t_end, every):
     from blocks.engine.divergence import DivergenceError
 
+    sim.batch_lane = False       # alone: its delay histories in its own F
+    sim.reset()
     try:
         return sim.simulate(t_end, record=RECORD, every=every), None
     except DivergenceError as err:
