@@ -31,7 +31,7 @@ from functools import lru_cache
 import numpy as np
 
 from .backends import is_zig
-from .c_batch import N_LANE_STATUS, generate_batch_c
+from .c_batch import N_LANE_STATUS, generate_batch_c, lane_invariant
 from .divergence import DivergenceError, DivergenceWarning
 from .layout import N_IHEAD, N_IREC, T_CARRY_ON, T_NOW, Recording, recording_arrays
 from .layout_key import layout_key
@@ -115,6 +115,17 @@ def _uniform(sims, lay) -> dict:
     return out
 
 
+def _equal_states(sims, lay) -> set:
+    """Paths of the blocks whose state is the same bits in every lane (no state included)."""
+    out = set()
+    for path, sl in lay.slots.items():
+        a, n = lay.ox + sl.x[0], sl.x[1]
+        vals = np.array([s.F[a:a + n] for s in sims]).view(np.int64)
+        if np.all(vals == vals[:1]):
+            out.add(path)
+    return out
+
+
 @lru_cache(maxsize=None)
 def native_target() -> str:
     """sha256 of what ``-march=native`` means here (the compiler's expansion of it: the CPU and
@@ -159,12 +170,13 @@ def batch_kernel(sims, lanes: int, vector_math: bool = False):
 
     lay = sims[0].layout
     uniform = _uniform(sims, lay)
-    shape = (batch_key(sims[0]), lanes, tuple(sorted(uniform.items())), bool(vector_math))
+    invariant = lane_invariant(lay, uniform, _equal_states(sims, lay))
+    shape = (batch_key(sims[0]), lanes, tuple(sorted(uniform.items())), bool(vector_math), invariant)
     source = _sources.get(shape)
     if source is None:
         source = _sources[shape] = (f"#define PTES_TARGET_{native_target()} 1\n"
                                     + generate_batch_c(lay, lanes, sims[0].F.size, uniform, sims[0].method,
-                                                     sims[0].I[N_IHEAD:lay.orec], vector_math))
+                                                     sims[0].I[N_IHEAD:lay.orec], vector_math, invariant))
     key = source_key(source)
     if key not in _kernels:
         flags, libs = (NATIVE + VECTOR_FLAGS, VECTOR_LIBS) if vector_math else (NATIVE, [])

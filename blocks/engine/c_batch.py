@@ -69,6 +69,16 @@ LANES = r"""
 #define PTES_LANES
 #endif
 """
+#: a row of F: lane 0's entry into every lane (a block computed once for every lane)
+SPREAD = r"""
+static inline void ptes_spread(double *row)
+{
+    int64_t lane;
+    const double v = row[0];
+    PTES_LANES
+    for (lane = 0; lane < PTES_NL; lane++) row[lane] = v;      /* from 0: whole aligned vectors */
+}
+"""
 FL, IL = Arr(D, None, None, True), Arr(I64, None, None, True)
 _ELEMENT = re.compile(r"\b([FI])\[([^\[\]]+)\]")
 _BARE = re.compile(r"\bF\b(?!\s*\[)")
@@ -101,15 +111,46 @@ def _shared_entries(lay: Layout, uniform: dict) -> dict:
     return out
 
 
+def lane_invariant(lay: Layout, uniform: dict, equal_states) -> frozenset:
+    """The blocks computed once for every lane (lane 0's results spread to the others, the same
+    bits as each lane's own): not a delay, every parameter uniform, the state the same in
+    every lane (``equal_states``: those blocks' paths), and every input from such a block."""
+    def params_uniform(sl):
+        values = uniform.get((lay.op + sl.p[0], sl.p[1]))
+        return sl.p[1] == 0 or (values is not None and None not in values)
+
+    out = {path for path, sl in lay.slots.items()
+           if path not in lay.lines and path in equal_states and params_uniform(sl)}
+    changed = True
+    while changed:
+        changed = False
+        for path in sorted(out):
+            if any(lay.flat.drives[(path, port)][0] not in out for port in lay.slots[path].block.inputs):
+                out.discard(path)
+                changed = True
+    return frozenset(out)
+
+
+def _spread(call) -> list:
+    """Lane 0's rows of what an invariant call writes, into every lane."""
+    rows = []
+    for k in call.writes:
+        a = call.args[k]
+        base = f"dxo + {a.a}" if isinstance(a, Slope) else f"{a.a}"
+        rows += [f"ptes_spread(F + ({base} + {i}) * PTES_NL);" for i in range(a.n)]
+    return rows
+
+
 def _lane_type(t):
     return Arr(t.elem, t.n, None, True) if isinstance(t, Arr) else t
 
 
-def _render(unit: Unit, fn, uniform: dict, shared: dict, rings: dict) -> list:
-    """One stage function of the batch: each call in a loop over the lanes. The locals and
+def _render(unit: Unit, fn, uniform: dict, shared: dict, rings: dict, invariant=frozenset()) -> list:
+    """One stage function of the batch: each call in a loop over the lanes (a call of an
+    ``invariant`` block: in lane 0, its results spread to the others). The locals and
     arguments that are the same in every lane are computed before the loop."""
     names = [n for n, _ in fn.params]
-    body = ["    int64_t lane;", "    " + " ".join(f"(void){n};" for n in names)]
+    body = ["    int64_t lane = 0;", "    (void)lane; " + " ".join(f"(void){n};" for n in names)]
     head = ["double *FL = F + lane;", "(void)FL;"]
     for n, t, expr in fn.locals:
         text = _lane_text(expr, shared, rings)
@@ -140,6 +181,12 @@ def _render(unit: Unit, fn, uniform: dict, shared: dict, rings: dict) -> list:
         if call.comment:
             body.append(f"    /* {call.comment} */")
         body += [f"    {f'if ({call.guard}) ' if call.guard else ''}{{"] + [f"        {line}" for line in before]
+        if call.path in invariant:
+            body += ["        {", "            const int64_t lane = 0;"]
+            body += [f"            {line}" for line in head] + [f"            {name}({', '.join(codes)});",
+                                                               "        }"]
+            body += [f"        {line}" for line in _spread(call)] + ["    }"]
+            continue
         body += ["        PTES_LANES", "        for (lane = 0; lane < PTES_NL; lane++) {"]
         body += [f"            {line}" for line in head] + [f"            {name}({', '.join(codes)});",
                                                            "        }", "    }"]
@@ -197,12 +244,14 @@ __attribute__((__simd__("notinbranch"), const)) double cos(double);
 
 
 def generate_batch_c(lay: Layout, lanes: int, olane: int, uniform: dict | None = None,
-                     method: str = "rk4", rings=None, vector_math: bool = False) -> str:
+                     method: str = "rk4", rings=None, vector_math: bool = False,
+                     invariant=frozenset()) -> str:
     """The C source of the batched kernel of ``lanes`` lanes of this layout, whose single-run F
     has ``olane`` entries (the lane's status follows them); ``uniform`` as the module says;
     ``rings``: I[N_IHEAD:orec] of the lanes (the delay rings' offsets and capacities, part of
     the batch key), compiled in as constants so that the ring arithmetic of a delay's read and
-    commit is the same in every lane (none: read from I); ``vector_math``: VECTOR_MATH."""
+    commit is the same in every lane (none: read from I); ``vector_math``: VECTOR_MATH;
+    ``invariant``: the blocks computed once for every lane (``lane_invariant``)."""
     if int(lanes) != lanes or lanes < 1:
         raise ValueError(f"lanes = {lanes!r} must be an integer >= 1")
     consts = dict(step_loop.bindings(lay, method), OLANE=int(olane))
@@ -211,7 +260,7 @@ def generate_batch_c(lay: Layout, lanes: int, olane: int, uniform: dict | None =
     uniform = uniform or {}
     shared = _shared_entries(lay, uniform)
     rings = {N_IHEAD + k: int(v) for k, v in enumerate(rings if rings is not None else ())}
-    stages = [line for fn in fns for line in _render(unit, fn, uniform, shared, rings)]
+    stages = [line for fn in fns for line in _render(unit, fn, uniform, shared, rings, invariant)]
     types = helper_types(FL, IL)
     wrappers, env = [], dict(consts, _evaluate_outputs=Extern("ptes_batch_outputs", I64),
                              **{fn.name: Extern(f"ptes{fn.name}", I64) for fn in fns})
@@ -239,4 +288,4 @@ def generate_batch_c(lay: Layout, lanes: int, olane: int, uniform: dict | None =
     return ("/* generated by blocks.engine.c_batch: the batched step kernel; do not edit */\n"
             f"#define PTES_NL {int(lanes)}\n" + LANES
             + unit.source((VECTOR_MATH if vector_math else "") + "\n".join(protos) + "\n") + "\n"
-            + "\n".join(stages + wrappers + entries))
+            + SPREAD + "\n".join(stages + wrappers + entries))

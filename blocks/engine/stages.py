@@ -71,6 +71,8 @@ class Call:
     start_only: bool = False        # _outputs: only when full (the step start)
     comment: str = ""               # the block path and type, above the call
     time_only: bool = False         # _outputs: only when fresh (a time not seen before)
+    path: str = ""                  # the block's, for a block function
+    writes: tuple = ()              # the indices of the arguments it writes (its outputs, slope, state)
 
     @property
     def guard(self):
@@ -144,20 +146,23 @@ def stage_functions(lay: Layout) -> list:
             continue
         args = [Code("t", D), View(ox + sl.x[0], sl.x[1]), View(op + sl.p[0], sl.p[1])]
         args += [View(os_ + o, n) for o, n in sl.ins] + [View(os_ + o, n) for o, n in sl.outs]
+        writes = tuple(range(3 + len(sl.ins), len(args)))
         args += [Passed(f) for f in blk.extra_funcs]
         start_only = path not in inner
         # no state and no inputs: its outputs are a function of t (its parameters are fixed
         # within a kernel call), still in F from the last stage at the same time
         time_only = not start_only and sl.x[1] == 0 and not sl.ins
         outputs.calls.append(Call(blk.output_fn, args, f"{type(blk).__name__}.output", start_only,
-                                  comment + (" (a new time only)" if time_only else ""), time_only))
+                                  comment + (" (a new time only)" if time_only else ""), time_only,
+                                  path, writes))
 
     derivs = StageFunction("_derivs", [("t", D), ("F", F_), ("dxo", I64)])
     for path in lay.dynamic:
         sl = lay.slots[path]
         args = [Code("t", D), View(ox + sl.x[0], sl.x[1]), View(op + sl.p[0], sl.p[1])]
         args += [View(os_ + o, n) for o, n in sl.ins] + [Slope(sl.x[0], sl.x[1])]
-        derivs.calls.append(Call(sl.block.derivative_fn, args, f"{type(sl.block).__name__}.derivative"))
+        derivs.calls.append(Call(sl.block.derivative_fn, args, f"{type(sl.block).__name__}.derivative",
+                                 path=path, writes=(len(args) - 1,)))
 
     commit = StageFunction("_commit", [("F", F_), ("I", Arr(I64)), ("k", I64), ("dt", D)])
     for d, path in enumerate(lay.delays):
@@ -169,5 +174,5 @@ def stage_functions(lay: Layout) -> list:
     for path in lay.projected:
         sl = lay.slots[path]
         project.calls.append(Call(sl.block.project_fn, [View(ox + sl.x[0], sl.x[1]), View(op + sl.p[0], sl.p[1])],
-                                  f"{type(sl.block).__name__}.project"))
+                                  f"{type(sl.block).__name__}.project", path=path, writes=(0,)))
     return [outputs, derivs, commit, project]

@@ -139,3 +139,54 @@ def test_vector_math_is_opt_in_and_within_1e_12_of_the_single_runs(monkeypatch):
     monkeypatch.setattr(batch, "vector_math_unavailable", lambda: "it needs glibc's libmvec (test)")
     with pytest.raises(ValueError, match="vector_math = True: it needs glibc's libmvec"):
         batch.simulate_batch(sims(points[:2]), 1.0, record=RECORD, every=EVERY, vector_math=True)
+
+
+def test_blocks_the_same_in_every_lane_run_once_and_lanes_stay_their_single_runs():
+    from blocks.engine.c_batch import lane_invariant
+
+    points = [dict(a=0.3 + 0.1 * k, theta0=0.2 * k) for k in range(4)]     # T, omega shared
+
+    def invariant(sims):
+        lay = sims[0].layout
+        return lane_invariant(lay, batch._uniform(sims, lay), batch._equal_states(sims, lay))
+
+    sims = _sims(points)
+    once = invariant(sims)
+    # the oscillators of T and 2T and the gains they drive; the dither's amplitude varies, and
+    # a delay or a filter with a state of its own is never computed once
+    assert {"ctrl/osc_T", "ctrl/osc_2T", "ctrl/K_T", "ctrl/L_T", "ctrl/K_2T"} <= once
+    assert not once & {"ctrl/dither", "ctrl/Gamma_filter", "ctrl/theta_hat_T", "plant/delay"}
+    assert "ptes_spread(F + " in batch.batch_kernel(sims, 4).source
+    # a lane whose oscillator starts elsewhere: that oscillator and what it drives run per lane
+    turned = _sims(points)
+    turned[1].state("ctrl/osc_T", "chi")[:] = [0.6, 0.8]
+    assert not invariant(turned) & {"ctrl/osc_T", "ctrl/K_T", "ctrl/L_T"}
+    assert {"ctrl/osc_2T", "ctrl/K_2T"} <= invariant(turned)
+    out = batch.simulate_batch(turned, T_END, record=RECORD, every=EVERY)
+    for k, (o, (res, err)) in enumerate(zip(points, out)):
+        ref = _sims([o])[0]
+        if k == 1:              # it diverges, in the batch as alone (where the gain's pulse falls)
+            ref.state("ctrl/osc_T", "chi")[:] = [0.6, 0.8]
+        try:
+            ref_res, ref_err = ref.simulate(T_END, record=RECORD, every=EVERY), None
+        except DivergenceError as e:
+            ref_res, ref_err = e.result, e
+        _same(res, ref_res)
+        assert (err is None) == (ref_err is None) and (err is None or str(err) == str(ref_err))
+
+
+@pytest.mark.parametrize("name", ["multivar", "averaged-exp", "hammerstein"])
+def test_identical_lanes_share_every_block_but_the_delays_and_stay_their_single_run(name):
+    from blocks.engine.c_batch import lane_invariant
+    from systems.studies.scenarios import get
+
+    sc = get(name)
+    p = sc.make_params()
+    cols = list(sc.columns)
+    sims = [Simulator(sc.build(p), p.check_dt(sc.dt), backend="c", batch_lane=True) for _ in range(3)]
+    lay = sims[0].layout
+    once = lane_invariant(lay, batch._uniform(sims, lay), batch._equal_states(sims, lay))
+    assert once and not once & set(lay.lines)
+    ref = Simulator(sc.build(p), p.check_dt(sc.dt), backend="c").simulate(1.0, record=cols, every=10)
+    for res, err in batch.simulate_batch(sims, 1.0, record=cols, every=10):
+        assert err is None and all(res[c].tobytes() == ref[c].tobytes() for c in cols)
