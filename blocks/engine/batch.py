@@ -33,7 +33,7 @@ import numpy as np
 from .backends import is_zig
 from .c_batch import N_LANE_STATUS, generate_batch_c, lane_invariant
 from .divergence import DivergenceError, DivergenceWarning
-from .layout import N_IHEAD, N_IREC, T_CARRY_ON, T_NOW, Recording, recording_arrays
+from .layout import N_IHEAD, N_IREC, T_CARRY_ON, T_NOW, Recording, fill_histories, recording_arrays
 from .layout_key import layout_key
 
 #: flags of a batched kernel: it runs where it was built (never shipped in an FMU); the
@@ -239,7 +239,7 @@ def simulate_batch(sims, t_end: float, record=None, every: int = 1, lanes: int |
         raise ValueError(f"simulate_batch: the simulators have {len(keys)} structures; group them (batch.group)")
     for k, s in enumerate(sims):
         if s.not_runnable is not None and s.lane_histories is None:
-            raise ValueError(f"simulator {k} cannot run: {s.not_runnable}; reset() it")
+            raise ValueError(f"simulator {k} cannot run: {s.not_runnable}")
     t_end, every = float(t_end), int(every)
     if every < 1:
         raise ValueError(f"every = {every!r} must be an integer >= 1")
@@ -284,7 +284,7 @@ def simulate_batch(sims, t_end: float, record=None, every: int = 1, lanes: int |
         s.F[:head] = F[:head, k]
         s.lane_histories = None
         s.not_runnable = None if keep_state else \
-            "its delay buffers stayed in the batch (simulate_batch with keep_state=False)"
+            "its delay buffers stayed in the batch (simulate_batch with keep_state=False); reset() it"
         s.I, s.REC = I[:, k].copy(), REC[:, k].copy()       # copies: the buffers are reused
         t_stop = F[nF, k]
         if t_stop == t_stop:                 # stopped: its rows before t_stop, as its own run
@@ -320,32 +320,28 @@ def _buffer(buffers: dict, name: str, shape: tuple, dtype) -> np.ndarray:
 
 
 def _lane_columns(kern, F, sims) -> None:
-    """F[:n, k] = the F of sims[k] (n: its size); a batch lane's delay buffers are its
-    histories, with zeros between them (each ring's slot 0, which the first step commits)."""
+    """F[:n, k] = the F of sims[k] (n: its size). The batch lanes' delay buffers are their
+    histories, zeros between them (each ring's slot 0, which the first step commits)."""
     lay, nF = sims[0].layout, sims[0].F.size
     lanes = [s.lane_histories for s in sims]
-    entries = next((h for h in lanes if h is not None), None)
-    if entries is None:
+    if any(h is None for h in lanes):         # not all lanes: each simulator's whole F
+        for s, h in zip(sims, lanes):
+            if h is not None:
+                fill_histories(s.F, h)
         kern.columns(F[:nF], [s.F for s in sims])
         return
     kern.columns(F[:lay.odb], [s.F[:lay.odb] for s in sims])
     at = lay.odb
-    for j, (start, values) in enumerate([*entries, (nF, np.empty((0, 1)))]):
+    for j, (start, values) in enumerate(lanes[0]):
+        F[at:start] = 0.0
+        mine = [h[j][1] for h in lanes]
         end = start + values.size
-        if all(h is not None for h in lanes):
-            F[at:start] = 0.0
-            mine = [h[j][1] for h in lanes] if values.size else []
-            if mine and all(v.strides[0] == 0 for v in mine):     # constant histories: a row each
-                F[start:end].reshape(values.shape + (F.shape[1],))[...] = np.stack([v[0] for v in mine], axis=1)
-            elif mine:
-                kern.columns(F[start:end], [np.ascontiguousarray(v).ravel() for v in mine])
-        else:                                  # with simulators that are not lanes: their F
-            for a, b, pick in ((at, start, None), (start, end, j)):
-                if b > a:
-                    kern.columns(F[a:b], [s.F[a:b] if h is None else np.zeros(b - a) if pick is None
-                                          else np.ascontiguousarray(h[pick][1]).ravel()
-                                          for s, h in zip(sims, lanes)])
+        if all(v.strides[0] == 0 for v in mine):       # constant histories: one row a lane
+            F[start:end].reshape(values.shape + (F.shape[1],))[...] = np.stack([v[0] for v in mine], axis=1)
+        else:
+            kern.columns(F[start:end], [np.ascontiguousarray(v).ravel() for v in mine])
         at = end
+    F[at:nF] = 0.0
 
 
 def _drop_rows_from(sim, recs, t_stop):

@@ -78,8 +78,9 @@ class Simulator:
         """Initial states, parameters and delay histories; time back to t0."""
         if self.batch_lane:
             self.F, I0, self.lane_histories = initial_arrays(self.layout, self.t0, self.dt, histories=False)
-            self.not_runnable = ("it is a batch lane (batch_lane=True): its delay histories are "
-                                 "written only into a batch (blocks.engine.batch.simulate_batch)")
+            self.not_runnable = ("it is a batch lane (batch_lane=True), whose delay histories only a "
+                                 "batch writes (blocks.engine.batch.simulate_batch); make it with "
+                                 "batch_lane=False to run it alone")
         else:
             self.F, I0 = initial_arrays(self.layout, self.t0, self.dt)
             self.lane_histories = self.not_runnable = None
@@ -92,8 +93,7 @@ class Simulator:
     def check_runnable(self) -> None:
         """RuntimeError where F lacks the delay buffers to run this simulator on its own."""
         if self.not_runnable is not None:
-            raise RuntimeError(f"this Simulator cannot run on its own: {self.not_runnable}; "
-                               "reset() it, or make it with batch_lane=False")
+            raise RuntimeError(f"this Simulator cannot run on its own: {self.not_runnable}")
 
     @property
     def t(self) -> float:
