@@ -12,7 +12,8 @@ built before any timing):
            on 127.0.0.1 (the cluster's start-up and the first kernel load in each
            worker are not timed: a long-lived cluster pays them once)
 With --batches 1,4,16,64,256: runs/s per core (sweep(workers=1), one process) of the
-batched C kernel at each batch size against --batch 1 in the same run, for the scalar
+batched C kernel at each batch size, and at the default (no --batch: batch.default_lanes),
+against --batch 1 in the same run, for the scalar
 example (theta0 and a varied, omega shared; then omega varied per lane too) and the
 multivariable one (a and y_star; then omega per lane, also with --vector-math), over --t-end
 (default 10 s here); each of --rounds rounds times --batch 1 and then every size, and the
@@ -133,7 +134,9 @@ def batch_table(args) -> None:
     t_end = 10.0 if args.t_end is None else args.t_end
     print(f"batched kernels: runs/s per core, t_end = {t_end:g} s (dt = 1e-4), {os.cpu_count()} cores, "
           f"load {os.getloadavg()[0]:.2f}")
-    from blocks.engine.batch import vector_math_unavailable
+    from blocks import Simulator
+    from blocks.engine.batch import default_lanes, vector_math_unavailable
+    from systems.studies.scenarios import get
 
     for scenario, label, vary, vm in [c for c in CASES if not args.cases or c[0] in args.cases.split(",")]:
         if vm and vector_math_unavailable():
@@ -142,22 +145,24 @@ def batch_table(args) -> None:
 
         def rate(batch, n):
             kw = dict(samples=n, seed=0, t_end=t_end, backend="c", workers=1, batch=batch,
-                      vector_math=vm and batch > 1)
+                      vector_math=vm and batch != 1)
             sweep(scenario, vary, **dict(kw, t_end=1e-3))       # the same points: kernels built
             t = time.perf_counter()
             sweep(scenario, vary, **kw)
             return n / (time.perf_counter() - t)
 
-        best = dict.fromkeys([1, *sizes], 0.0)
+        auto = default_lanes(Simulator(get(scenario).build(get(scenario).make_params()), 1e-4, backend="c",
+                                       batch_lane=True))
+        best = dict.fromkeys([1, *sizes, None], 0.0)
         for _round in range(args.rounds):          # each size right after --batch 1, in turn
             for b in best:
                 # 2 b points: sweep(workers=1) makes two tasks or more, so each is a batch of b lanes
-                best[b] = max(best[b], rate(b, args.runs if b == 1 else max(2 * b, args.runs)))
+                lanes = auto if b is None else b
+                best[b] = max(best[b], rate(b, args.runs if b == 1 else max(2 * lanes, args.runs)))
         base = best[1]
-        cells = [f"{b}: {best[b]:6.2f} ({best[b] / base:4.1f}x)" for b in sizes]
+        cells = [f"{'default ' + str(auto) if b is None else b}: {best[b]:6.2f} ({best[b] / base:4.1f}x)"
+                 for b in [*sizes, None]]
         print(f"  {scenario:8s} {label:14s} --batch 1 {base:6.2f} runs/s | " + " | ".join(cells))
-    from blocks import Simulator
-    from systems.studies.scenarios import get
     for scenario in ("scalar", "multivar"):
         sc = get(scenario)
         p = sc.make_params()

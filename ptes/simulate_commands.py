@@ -210,7 +210,8 @@ def register(sub) -> None:
                        help="run on a dask.distributed scheduler, e.g. tcp://127.0.0.1:8786")
     sw.add_argument("--backend", default=None, choices=BACKENDS, help="kernel, as in ptes simulate")
     sw.add_argument("--batch", type=int, default=None, metavar="N",
-                    help="points advanced together in one C kernel (default 64; 1: one run at a time)")
+                    help="points advanced together in one C kernel (default: as many as fit the CPU's "
+                         "L1 data cache, 2 to 64; 1: one run at a time)")
     sw.add_argument("--vector-math", action="store_true",
                     help="opt-in: glibc's vector sin and cos in the batched kernels (x86-64 Linux, gcc): "
                          "faster with a frequency per point, records within 1e-12, not bit-identical")

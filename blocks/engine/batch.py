@@ -86,6 +86,36 @@ def lane_bytes(sim, t_end: float, record=None, every: int = 1) -> int:
     return 8 * (sim.F.size + N_LANE_STATUS + I.size + REC.size)
 
 
+#: the lanes of a batch chosen by default_lanes: at most, and at least
+MOST_LANES, FEWEST_LANES = 64, 2
+
+
+@lru_cache(maxsize=None)
+def l1_data_bytes() -> int:
+    """The size of a core's level-1 data cache (Linux's sysfs; 32 KiB where it cannot be read)."""
+    import glob
+
+    for folder in sorted(glob.glob("/sys/devices/system/cpu/cpu0/cache/index*")):
+        try:
+            with open(f"{folder}/level") as fh, open(f"{folder}/type") as ft, open(f"{folder}/size") as fs:
+                if fh.read().strip() == "1" and ft.read().strip() in ("Data", "Unified"):
+                    size = fs.read().strip().upper()
+                    return int(size[:-1]) * {"K": 1024, "M": 2**20}[size[-1]] if size[-1] in "KM" else int(size)
+        except (OSError, ValueError):
+            continue
+    return 32768
+
+
+def default_lanes(sim) -> int:
+    """The lanes of a batch of this simulator's structure when none are asked for: the most, a
+    power of two from FEWEST_LANES to MOST_LANES, whose states, parameters and signals (F before
+    the delay buffers, which every step goes through) fit a core's L1 data cache. Measured best
+    on the 2-core machine (48 KiB): 32 lanes of the scalar example, 16 of the multivariable one
+    (docs/performance.md)."""
+    fit = l1_data_bytes() // (8 * max(sim.layout.odb, 1))
+    return max(FEWEST_LANES, min(MOST_LANES, 1 << max(0, int(fit).bit_length() - 1)))
+
+
 def available_bytes() -> int | None:
     """MemAvailable of /proc/meminfo (None where it cannot be read)."""
     try:

@@ -31,7 +31,7 @@ from blocks.engine.backends import resolve as resolve_backend
 
 from systems.studies import sweep_status
 from systems.studies.cli_tools import check_input_path
-from systems.studies.sweep_batch import DEFAULT_BATCH, check_batch, release_buffers, tasks as batch_tasks
+from systems.studies.sweep_batch import check_batch, release_buffers, tasks as batch_tasks
 from systems.studies.sweep_run import METRICS, Job, connect_dask, execute
 from systems.studies.sweep_spec import PHASES, Plan, make_plan
 
@@ -199,7 +199,8 @@ def sweep(scenario: str, vary, set=(), samples: int | None = None, seed: int | N
     strings) fixed for every run; workers: local processes (default: all cores; 1: this
     process); dask: a scheduler address or a distributed.Client instead; progress(done, total);
     plot: a PNG written at the end (checked to be plottable before any run); batch: the lanes
-    of a batched C kernel (default sweep_batch.DEFAULT_BATCH; 1: one run at a time);
+    of a batched C kernel (default: chosen per structure, blocks.engine.batch.default_lanes;
+    1: one run at a time);
     vector_math: opt-in, glibc's vector sin and cos in the batched kernels (records within
     1e-12 of the single runs', not bit-identical; blocks.engine.batch.simulate_batch)."""
     wall = time.perf_counter()
@@ -218,7 +219,7 @@ def sweep(scenario: str, vary, set=(), samples: int | None = None, seed: int | N
     workers = (os.cpu_count() or 1) if workers is None else workers
     if int(workers) != workers or workers < 1:
         raise ValueError(f"--workers {workers!r} must be an integer >= 1")
-    batch = check_batch(DEFAULT_BATCH if batch is None else batch)
+    batch = check_batch(batch)
     if vector_math:
         from blocks.engine.batch import vector_math_unavailable
 

@@ -19,8 +19,6 @@ from functools import partial
 from systems.studies import sweep_status
 from systems.studies.sweep_run import RECORD, Job, failed_row, metrics, one_point_tasks
 
-#: lanes of a batch when --batch is not given (benchmarks/bench_sweep.py, docs/performance.md)
-DEFAULT_BATCH = 64
 #: the batches' arrays, reused by every batch of this process of the same shape (a worker runs
 #: many tasks: their pages are allocated and zeroed once); one set (simulate_batch replaces an
 #: array of another shape), dropped by release_buffers at the end of a sweep
@@ -32,8 +30,11 @@ def release_buffers() -> None:
     _BUFFERS.clear()
 
 
-def check_batch(batch) -> int:
-    """--batch as an integer >= 1 (ValueError naming the value and the bound otherwise)."""
+def check_batch(batch) -> int | None:
+    """--batch as an integer >= 1, or None: chosen per structure (batch.default_lanes);
+    ValueError naming the value and the bound otherwise."""
+    if batch is None:
+        return None
     if isinstance(batch, bool) or not isinstance(batch, (int, float)) or int(batch) != batch or batch < 1:
         raise ValueError(f"--batch {batch!r} must be an integer >= 1 (1: one run at a time)")
     return int(batch)
@@ -101,21 +102,25 @@ def chunks(jobs, size: int) -> list:
     return [jobs[k:k + size] for k in range(0, len(jobs), size)]
 
 
-def tasks(jobs, workers: int, batch: int = DEFAULT_BATCH, vector_math: bool = False) -> tuple:
-    """(function, [list of jobs]) of a sweep's tasks: a batch each (run_batch), the jobs shared
-    among the workers (two tasks or more a worker, while a task keeps >= 1 point: the last
-    tasks do not wait on one worker); one point each for --batch 1 or a backend other than C."""
+def tasks(jobs, workers: int, batch: int | None = None, vector_math: bool = False) -> tuple:
+    """(function, [list of jobs]) of a sweep's tasks: a batch each (run_batch; ``batch`` None:
+    lanes chosen per structure), the jobs shared among the workers (two tasks or more a worker,
+    while a task keeps >= 1 point: the last tasks do not wait on one worker); one point each
+    for --batch 1 or a backend other than C."""
+    from blocks.engine.batch import MOST_LANES
+
     jobs = list(jobs)
-    if batch <= 1 or any(job.backend != "c" for job in jobs):
+    if batch == 1 or any(job.backend != "c" for job in jobs):
         return one_point_tasks(jobs, workers)
-    size = max(1, min(batch, math.ceil(len(jobs) / (2 * max(workers, 1)))))   # >= 2 tasks a worker
+    most = MOST_LANES if batch is None else batch
+    size = max(1, min(most, math.ceil(len(jobs) / (2 * max(workers, 1)))))   # >= 2 tasks a worker
     return partial(run_batch, lanes=batch, vector_math=vector_math), chunks(jobs, size)
 
 
-def run_batch(jobs, lanes: int = DEFAULT_BATCH, vector_math: bool = False) -> list:
-    """The rows of ``jobs`` (one each, in no particular order), run in batches of lanes
-    (``vector_math``: simulate_batch's)."""
-    from blocks.engine.batch import group, simulate_batch
+def run_batch(jobs, lanes: int | None = None, vector_math: bool = False) -> list:
+    """The rows of ``jobs`` (one each, in no particular order), run in batches of ``lanes``
+    (None: batch.default_lanes of each structure; ``vector_math``: simulate_batch's)."""
+    from blocks.engine.batch import default_lanes, group, simulate_batch
     from systems.studies.guards import NumericalGuardWarning
 
     jobs, rows, ready = list(jobs), [], []
@@ -129,7 +134,8 @@ def run_batch(jobs, lanes: int = DEFAULT_BATCH, vector_math: bool = False) -> li
         todo = [ready[k] for k in members]
         while todo:
             job0, sim0, _p, every = todo[0]
-            n = lanes_that_fit(sim0, job0.t_end, every, min(lanes, _pow2(len(todo))))
+            most = default_lanes(sim0) if lanes is None else lanes
+            n = lanes_that_fit(sim0, job0.t_end, every, min(most, _pow2(len(todo))))
             part, todo = todo[:n], todo[n:]
             wall = time.perf_counter()
             with warnings.catch_warnings():

@@ -50,3 +50,27 @@ def test_bad_batch_values_exit_2(capsys):
 def test_chunks_keep_every_point_once():
     parts = chunks(range(10), 4)
     assert parts == [[0, 1, 2, 3], [4, 5, 6, 7], [8, 9]]
+
+
+def test_the_default_batch_fits_the_l1_data_cache(monkeypatch):
+    from blocks import Simulator
+    from blocks.engine import batch
+    from systems.studies.scenarios import get
+
+    assert batch.l1_data_bytes() >= 4096 and batch.l1_data_bytes() % 1024 == 0
+    sc = get("scalar")
+    sim = Simulator(sc.build(sc.make_params()), 1e-4, backend="c", batch_lane=True)
+    per_lane = 8 * sim.layout.odb                     # F before the delay buffers
+    for l1, lanes in ((48 * 1024, 32), (32 * 1024, 16), (2**20, batch.MOST_LANES), (1024, batch.FEWEST_LANES)):
+        monkeypatch.setattr(batch, "l1_data_bytes", lambda l1=l1: l1)
+        got = batch.default_lanes(sim)
+        assert got == lanes and (got * per_lane <= l1 or got == batch.FEWEST_LANES)
+    # a sweep without --batch runs each structure in batches of its default_lanes
+    monkeypatch.setattr(batch, "default_lanes", lambda s: 4)
+    seen = []
+    real = batch.simulate_batch
+    monkeypatch.setattr(batch, "simulate_batch",
+                        lambda sims, *a, **kw: seen.append(kw["lanes"]) or real(sims, *a, **kw))
+    res = sweep("scalar", ["a=0.3:0.6:8"], SET, t_end=0.5, backend="c", workers=1)
+    assert seen == [4, 4] and list(res["status"]) == ["ok"] * 8
+    assert check_batch(None) is None
