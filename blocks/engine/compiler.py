@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import numba_inline
 from .backends import GET_NUMBA, BackendUnavailable
 
 _loaded: dict[str, types.ModuleType] = {}
@@ -150,6 +151,7 @@ def load_kernel(source: str, funcs: dict, compiled: bool = True) -> types.Module
     if compiled:
         import numba
 
+        numba_inline.install()                      # the same machine code, compiled sooner
         # NRT off: the kernel allocates nothing, and array views then carry no
         # reference counting, which would otherwise dominate the step cost.
         # error_model="numpy": a division by zero gives inf/nan (caught by the
