@@ -20,6 +20,7 @@ from . import step_loop
 from .c_translate import CTYPE, D, I64, OPAQUE, Arr, Extern, Unit
 from .divergence import DivergenceError
 from .layout import Layout
+from .layout_key import layout_key
 from .runtime import first_nonfinite
 from .stages import Code, Slope, View, stage_functions
 
@@ -27,6 +28,7 @@ KERNEL = "int ptes_kernel(double *F, int64_t *I, double *REC, double t_end)"
 OUTPUTS = "int ptes_evaluate_outputs(double t, double *F, int64_t *I)"
 COSIM = "int ptes_cosim_step(double *F, int64_t *I, double *REC, double *C, double t, double h)"
 STATE = "const char *ptes_nonfinite_state(const double *F, double *value)"
+_generated: dict = {}    # (layout_key, method) -> the generated source, this process
 
 
 def _head(fn) -> str:
@@ -56,7 +58,16 @@ def _render(unit: Unit, fn) -> list:
 
 
 def generate_c(lay: Layout, method: str = "rk4") -> str:
-    """The C source of the kernel for this layout (deterministic: it keys the cache)."""
+    """The C source of the kernel for this layout (deterministic: it keys the cache), memoized per
+    process by ``layout_key`` (the same structure, the same code): the C backend, an FMU build's
+    probing of its parameters' choices and its model unit ask for the same layouts."""
+    shape = (layout_key(lay), method)
+    if shape not in _generated:
+        _generated[shape] = _generate(lay, method)
+    return _generated[shape]
+
+
+def _generate(lay: Layout, method: str) -> str:
     consts = step_loop.bindings(lay, method)
     unit = Unit()
     fns = stage_functions(lay)

@@ -42,7 +42,7 @@ WARN = ["-pedantic", "-Wall", "-Wextra", "-Werror", "-Wno-unused-function"]
 _loaded: dict = {}
 #: sha256 of a generated source -> a library already built from it (an FMU's shipped kernel)
 _shipped: dict = {}
-_generated: dict = {}    # (layout_key, method) -> (the generated source, its source_key), this process
+_source_keys: dict = {}  # a generated source -> its source_key, this process
 
 
 class CCompilerError(RuntimeError):
@@ -145,17 +145,14 @@ class CKernel:
 
 
 def load_c_kernel(layout, method: str = "rk4") -> CKernel:
-    """Generate, compile (cached on disk and per process) and load the C kernel of a layout; the
-    generated source is memoized per process by ``layout_key`` (the same structure, the same code)."""
+    """Generate (memoized per process: c_codegen.generate_c), compile (cached on disk and per
+    process) and load the C kernel of a layout."""
     from .c_codegen import generate_c
-    from .layout_key import layout_key
 
-    shape = (layout_key(layout), method)
-    got = _generated.get(shape)
-    if got is None:
-        source = generate_c(layout, method)
-        got = _generated[shape] = (source, source_key(source))
-    source, key = got
+    source = generate_c(layout, method)
+    key = _source_keys.get(source)
+    if key is None:
+        key = _source_keys[source] = source_key(source)
     if key not in _loaded:
         lib = _shipped.get(hashlib.sha256(source.encode()).hexdigest())
         _loaded[key] = CKernel(lib if lib is not None else build_library(source), source)
