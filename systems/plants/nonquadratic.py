@@ -30,7 +30,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.special import iv
 
 #: quadrature points of ``demodulated`` (the trapezoid rule on a period is exact for
 #: trigonometric polynomials of degree < points; the maps here are smooth)
@@ -89,6 +88,8 @@ def probe_gamma0(fn, theta0: float, a: float, points: int = POINTS) -> float:
 
 def linex_factors(a: float, b: float) -> tuple:
     """(g1, g2) = (2 I1(x)/x, 8 I2(x)/x^2), x = a |b|: both 1 + O(x^2)."""
+    from scipy.special import iv         # here: importing scipy.special costs every ptes command 0.2 s
+
     x = abs(a * b)
     return float(2.0 * iv(1, x) / x), float(8.0 * iv(2, x) / (x * x))
 
