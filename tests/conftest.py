@@ -1,6 +1,9 @@
 """Shared test fixtures (keep small)."""
 from __future__ import annotations
 
+import os
+import sys
+import tempfile
 from collections import Counter
 from dataclasses import dataclass
 from functools import lru_cache
@@ -12,6 +15,22 @@ from blocks.engine.messages import fail
 from systems.params.checking import Checked
 from systems.params.declare import param
 from systems.params.rules import dt_rule, finite
+
+
+def _bytecode_outside_the_checkout():
+    """The suite's processes (xdist workers, CLI runs, FMU hosts and fuzzers, children of
+    children) compile each source once, not once a process: their byte code goes to one folder
+    outside the checkout ($PYTHONPYCACHEPREFIX, else one in the temporary folder), also where
+    PYTHONDONTWRITEBYTECODE is set, so nothing is written next to a source either way (a .pyc is
+    checked against its source's size and mtime)."""
+    uid = os.getuid() if hasattr(os, "getuid") else "user"
+    prefix = os.environ.get("PYTHONPYCACHEPREFIX") or os.path.join(tempfile.gettempdir(), f"ptes-pycache-{uid}")
+    os.environ["PYTHONPYCACHEPREFIX"] = prefix
+    os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+    sys.pycache_prefix, sys.dont_write_bytecode = prefix, False
+
+
+_bytecode_outside_the_checkout()
 
 
 def _observed_order(dts, errors) -> float:
