@@ -20,7 +20,6 @@ from . import step_loop
 from .c_translate import CTYPE, D, I64, OPAQUE, Arr, Extern, Unit
 from .divergence import DivergenceError
 from .layout import Layout
-from .layout_key import layout_key
 from .runtime import first_nonfinite
 from .stages import Code, Slope, View, stage_functions
 
@@ -61,6 +60,8 @@ def generate_c(lay: Layout, method: str = "rk4") -> str:
     """The C source of the kernel for this layout (deterministic: it keys the cache), memoized per
     process by ``layout_key`` (the same structure, the same code): the C backend, an FMU build's
     probing of its parameters' choices and its model unit ask for the same layouts."""
+    from .layout_key import layout_key      # when a model is built (an FMU imports it then)
+
     shape = (layout_key(lay), method)
     if shape not in _generated:
         _generated[shape] = _generate(lay, method)
