@@ -4,7 +4,8 @@ numba's ``InlineWorker.inline_ir`` copies the callee's IR (twice) block by block
 ``copy.deepcopy`` per block with a memo of its own, so each block gets its own copy of the
 function's whole scope (every variable): the cost is blocks x variables. Inlining a stage
 function, whose blocks' functions are already inlined into it (hundreds of blocks, thousands
-of variables), spent about a third of the numba compile of a kernel in these copies.
+of variables), spent a third of a kernel's compile in these copies under cProfile; without
+the profiler, the paper scenarios' kernels compile 13-21 % sooner in all (docs/performance.md).
 ``install`` makes the blocks copied within one ``inline_ir`` call that share a scope share one
 memo: the copy is then one deepcopy of the IR, each variable and the scope copied once, with
 the objects shared as in the IR copied (where all blocks share one scope). Where numba's
