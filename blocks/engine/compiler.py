@@ -26,7 +26,6 @@ from pathlib import Path
 
 import numpy as np
 
-from . import numba_inline
 from .backends import GET_NUMBA, BackendUnavailable
 
 _loaded: dict[str, types.ModuleType] = {}
@@ -151,7 +150,6 @@ def load_kernel(source: str, funcs: dict, compiled: bool = True) -> types.Module
     if compiled:
         import numba
 
-        numba_inline.install()                      # the same machine code, compiled sooner
         # NRT off: the kernel allocates nothing, and array views then carry no
         # reference counting, which would otherwise dominate the step cost.
         # error_model="numpy": a division by zero gives inf/nan (caught by the
