@@ -181,15 +181,11 @@ def _render(unit: Unit, fn, uniform: dict, shared: dict, rings: dict, invariant=
         if call.comment:
             body.append(f"    /* {call.comment} */")
         body += [f"    {f'if ({call.guard}) ' if call.guard else ''}{{"] + [f"        {line}" for line in before]
-        if call.path in invariant:
-            body += ["        {", "            const int64_t lane = 0;"]
-            body += [f"            {line}" for line in head] + [f"            {name}({', '.join(codes)});",
-                                                               "        }"]
-            body += [f"        {line}" for line in _spread(call)] + ["    }"]
-            continue
-        body += ["        PTES_LANES", "        for (lane = 0; lane < PTES_NL; lane++) {"]
-        body += [f"            {line}" for line in head] + [f"            {name}({', '.join(codes)});",
-                                                           "        }", "    }"]
+        once = call.path in invariant
+        body += ["        {", "            const int64_t lane = 0;"] if once else \
+            ["        PTES_LANES", "        for (lane = 0; lane < PTES_NL; lane++) {"]
+        body += [f"            {line}" for line in head + [f"{name}({', '.join(codes)});"]] + ["        }"]
+        body += [f"        {line}" for line in (_spread(call) if once else [])] + ["    }"]
     return [_head(fn), "{"] + body + ["    return 0;", "}", ""]
 
 
